@@ -1,0 +1,65 @@
+"""The common quasimetric head interface."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class QuasimetricHead(nn.Module):
+    """Base class of every quasimetric head.
+
+    A head maps two embedding tensors ``x`` and ``y`` of shape ``(..., dim)`` (broadcastable
+    against each other) to distances ``d(x, y)`` of the broadcast batch shape ``(...)``.
+    ``pairwise(x, y)`` gives the ``(B, B')`` table ``d(x_i, y_j)``.
+
+    Subclasses implement :meth:`_distance` on already broadcast inputs and set the flags
+    ``guaranteed_quasimetric`` (d >= 0, d(x, x) = 0 and the triangle inequality hold for
+    every parameter value) and ``positively_homogeneous`` (d(cx, cy) = c d(x, y) for c > 0).
+
+    Args:
+        dim: size of the embeddings the head reads.
+    """
+
+    guaranteed_quasimetric: bool = False
+    positively_homogeneous: bool = False
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        if int(dim) != dim or dim < 1:
+            raise ValueError(f"dim must be a positive integer, got {dim!r}")
+        self.dim = int(dim)
+
+    def _check(self, t: torch.Tensor, name: str) -> None:
+        if t.ndim == 0 or t.shape[-1] != self.dim:
+            raise ValueError(
+                f"{type(self).__name__} expects {name} of shape (..., {self.dim}), "
+                f"got {tuple(t.shape)}"
+            )
+
+    def forward(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """Distances ``d(x, y)`` of shape ``broadcast(x, y).shape[:-1]``."""
+        self._check(x, "x")
+        self._check(y, "y")
+        x, y = torch.broadcast_tensors(x, y)
+        return self._distance(x, y)
+
+    def pairwise(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """All-pairs table ``D[..., i, j] = d(x[..., i, :], y[..., j, :])``."""
+        self._check(x, "x")
+        self._check(y, "y")
+        if x.ndim < 2 or y.ndim < 2:
+            raise ValueError(
+                f"pairwise expects (..., B, {self.dim}) inputs, got {tuple(x.shape)} "
+                f"and {tuple(y.shape)}"
+            )
+        return self._pairwise(x, y)
+
+    def _distance(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _pairwise(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        return self(x.unsqueeze(-2), y.unsqueeze(-3))
+
+    def extra_repr(self) -> str:
+        return f"dim={self.dim}"

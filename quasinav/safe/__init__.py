@@ -1,0 +1,1 @@
+"""Safe-RL machinery: CPO step, dual solver, constraint tighteners."""
