@@ -1,1 +1,3 @@
 """Loss modules (TorchRL ``LossModule`` subclasses), one loss per file."""
+from quasinav.objectives.quasimetric_contrastive import QuasimetricContrastiveLoss
+from quasinav.objectives.quasimetric_cost import QuasimetricCostLoss

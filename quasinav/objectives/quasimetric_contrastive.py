@@ -143,8 +143,8 @@ class QuasimetricContrastiveLoss(LossModule):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         keys = self.tensor_keys
         td = tensordict.reshape(-1)
-        e = self.embedding(td.get(keys.observation), td.get(keys.action))
-        e_next = self.embedding(td.get(keys.next_observation), td.get(keys.next_action))
+        e = self.embedding(td[keys.observation], td[keys.action])
+        e_next = self.embedding(td[keys.next_observation], td[keys.next_action])
         e_neg = e[negative_indices(e.shape[0], self.negatives, device=e.device)]
         d_pos = self.head(e, e_next)
         d_neg = self.head(e, e_neg)
@@ -153,9 +153,9 @@ class QuasimetricContrastiveLoss(LossModule):
             "loss_hinge": self._reduce(torch.relu(self.margin - d_neg)),
         }
         if self.dynamics_coeff > 0:
-            predicted_next = self.embedding.embed_state(td.get(keys.next_observation))
+            next_state = self.embedding.embed_state(td[keys.next_observation])
             out["loss_dynamics"] = self.dynamics_coeff * latent_dynamics_loss(
-                self.head, e, predicted_next
+                self.head, e, next_state
             )
         with torch.no_grad():
             out.update(

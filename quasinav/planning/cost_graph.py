@@ -26,8 +26,8 @@ OBJECTIVES = ("energy", "scenario")
 def edge_offsets(connectivity: int) -> np.ndarray:
     """Integer (di, dj) offsets of an 8- or 16-connected grid.
 
-    >>> len(edge_offsets(16)), sorted(map(tuple, edge_offsets(8)))[:2]
-    (16, [(-1, -1), (-1, 0)])
+    >>> len(edge_offsets(16)), edge_offsets(8).tolist()[:2]
+    (16, [[-1, -1], [-1, 0]])
     """
     king = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)]
     knight = [(di, dj) for di in (-2, -1, 1, 2) for dj in (-2, -1, 1, 2) if abs(di) != abs(dj)]

@@ -71,7 +71,7 @@ def flat_grad(
 ) -> torch.Tensor:
     """Gradient of the scalar ``y`` w.r.t. ``params`` as one flat vector (zeros for unused params)."""
     grads = torch.autograd.grad(
-        y, list(params), retain_graph=retain_graph, create_graph=create_graph, materialize_grads=True
+        y, list(params), retain_graph=retain_graph or create_graph, create_graph=create_graph, materialize_grads=True
     )
     return torch.cat([g.reshape(-1) for g in grads])
 

@@ -1,0 +1,90 @@
+"""`MapStack`: the scenarios' terrain fields as ``(K, Nx, Ny)`` torch tensors, queried per env by map index.
+
+Every query gathers from the flattened stack with per-point map indices (never a per-env map copy), so
+one call serves N envs spread over K maps. Heights use the foundation's exact PyBullet triangle rule
+(:func:`quasinav.terrain.height_at_torch`); per-cell fields use the nearest sample, like
+:meth:`TerrainMap.sample`.
+
+Example:
+    >>> import torch
+    >>> from quasinav.terrain import make_scenario
+    >>> stack = MapStack([make_scenario("hill", seed=0, size=32)])
+    >>> xy = torch.zeros(3, 2)
+    >>> stack.height(xy, torch.zeros(3, dtype=torch.long)).shape
+    torch.Size([3])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from quasinav.terrain import Scenario, height_at_torch
+
+__all__ = ["MapStack"]
+
+_CELL_FIELDS = ("classes", "slope", "friction", "rolling_resistance", "nominal_speed", "obstacle_mask")
+
+
+class MapStack:
+    """The per-cell fields of K scenarios (same kind, shape, resolution and origin) as torch tensors."""
+
+    def __init__(self, scenarios: Sequence[Scenario], device: torch.device | str = "cpu"):
+        if not scenarios:
+            raise ValueError("need at least one scenario")
+        first = scenarios[0].terrain
+        for sc in scenarios:
+            t = sc.terrain
+            if sc.name != scenarios[0].name:
+                raise ValueError(f"all scenarios must share one kind, got {sc.name!r} and {scenarios[0].name!r}")
+            if (t.shape, t.resolution, t.origin) != (first.shape, first.resolution, first.origin):
+                raise ValueError(
+                    f"all maps must share shape, resolution and origin, got {t.shape}, {t.resolution}, {t.origin} "
+                    f"and {first.shape}, {first.resolution}, {first.origin}"
+                )
+        self.scenarios = list(scenarios)
+        self.kind = scenarios[0].name
+        self.shape = first.shape
+        self.resolution = first.resolution
+        self.origin = first.origin
+        self.device = torch.device(device)
+
+        def stack(get, dtype=torch.float32):
+            return torch.as_tensor(np.stack([get(sc) for sc in scenarios]), dtype=dtype, device=self.device)
+
+        self.heights = stack(lambda sc: sc.terrain.heights)
+        self.fields = {name: stack(lambda sc, n=name: getattr(sc.terrain, n)) for name in _CELL_FIELDS}
+        self.fields["classes"] = self.fields["classes"].long()
+        self.has_grain = any(sc.grain is not None for sc in scenarios)
+        self.fields["grain"] = stack(lambda sc: np.zeros(first.shape) if sc.grain is None else sc.grain)
+        x_min, x_max, y_min, y_max = first.extent
+        self.extent = (x_min, x_max, y_min, y_max)
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+    def height(self, xy: torch.Tensor, map_ids: torch.Tensor) -> torch.Tensor:
+        """Exact ground height at world points ``xy[..., 2]``; ``map_ids`` has ``xy``'s leading shape."""
+        return height_at_torch(self.heights, xy[..., 0], xy[..., 1], self.resolution, self.origin, map_ids)
+
+    def cell(self, name: str, xy: torch.Tensor, map_ids: torch.Tensor) -> torch.Tensor:
+        """Nearest-sample value of per-cell field ``name`` (see ``fields``) at world points, clipped to the map."""
+        nx, ny = self.shape
+        i = torch.round((xy[..., 0] - self.origin[0]) / self.resolution).long().clamp(0, nx - 1)
+        j = torch.round((xy[..., 1] - self.origin[1]) / self.resolution).long().clamp(0, ny - 1)
+        return self.fields[name].reshape(-1)[map_ids.long() * (nx * ny) + i * ny + j]
+
+    def effective_crr(self, xy: torch.Tensor, heading: torch.Tensor, map_ids: torch.Tensor) -> torch.Tensor:
+        """Torch twin of :meth:`Scenario.effective_crr`: Crr(s), times f_direction on grained maps."""
+        crr = self.cell("rolling_resistance", xy, map_ids)
+        if not self.has_grain:
+            return crr
+        return crr * self.scenarios[0].costs.direction_factor(heading, self.cell("grain", xy, map_ids))
+
+    def inside(self, xy: torch.Tensor, margin: float) -> torch.Tensor:
+        """Whether world points lie at least ``margin`` m inside the sample grid (torch :meth:`TerrainMap.in_bounds`)."""
+        x_min, x_max, y_min, y_max = self.extent
+        x, y = xy[..., 0], xy[..., 1]
+        return (x >= x_min + margin) & (x <= x_max - margin) & (y >= y_min + margin) & (y <= y_max - margin)

@@ -1,0 +1,245 @@
+"""CPO surrogates, KL and critic losses as a TorchRL ``LossModule``.
+
+The actor step itself (CG, dual, line search) is :class:`quasinav.safe.CPOStep`; this module
+only provides differentiable quantities. Only the critic terms carry the ``loss_`` prefix, so
+``sum(v for k, v in out.items() if k.startswith("loss_"))`` is a critic-only objective.
+
+Example:
+    >>> import torch
+    >>> from tensordict.nn import TensorDictModule
+    >>> from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal, ValueOperator
+    >>> actor = ProbabilisticActor(
+    ...     TensorDictModule(torch.nn.Sequential(MLP(3, 4, num_cells=[8]), NormalParamExtractor()),
+    ...                      in_keys=["observation"], out_keys=["loc", "scale"]),
+    ...     in_keys=["loc", "scale"], distribution_class=TanhNormal, return_log_prob=True)
+    >>> critic = ValueOperator(MLP(3, 1, num_cells=[8]), in_keys=["observation"])
+    >>> cost_critic = ValueOperator(MLP(3, 1, num_cells=[8]), in_keys=["observation"], out_keys=["cost_value"])
+    >>> loss = CPOLoss(actor, critic, cost_critic)
+    >>> loss.set_keys(cost="unsafe")  # the constraint signal read at ("next", "unsafe")
+    >>> loss.make_value_estimator(gamma=0.99, lmbda=0.95, cost_gamma=0.99, cost_lmbda=0.97)
+    >>> sorted(k for k in loss.out_keys if k.startswith("loss_"))
+    ['loss_cost_critic', 'loss_critic']
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
+from torchrl.objectives import LossModule
+from torchrl.objectives.utils import ValueEstimators, default_value_kwargs
+from torchrl.objectives.value import GAE
+
+__all__ = ["CPOLoss"]
+
+
+def _explained_variance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    var = target.var()
+    return 1 - (target - pred).var() / var if var > 0 else torch.zeros((), dtype=pred.dtype)
+
+
+class CPOLoss(LossModule):
+    """Surrogates ``mean(ratio * A)``, analytic KL and critic MSEs for CPO/TRPO/PCPO.
+
+    Args:
+        actor_network: a ``ProbabilisticActor`` whose distribution has an analytic KL
+            (``TanhNormal``, ``IndependentNormal``); the old distribution is rebuilt from the
+            stored parameters (``loc``/``scale``) with ``build_dist_from_params``.
+        critic_network: reward critic writing ``state_value``.
+        cost_critic_network: cost critic writing ``cost_value``.
+        normalize_advantage: standardise the reward advantage (the cost advantage is only
+            centred, never scaled, so ``c + b^T x`` keeps its units).
+        critic_l2: L2 penalty on the critic weights, added to each critic loss.
+
+    Outputs: ``surrogate_reward``, ``surrogate_cost``, ``kl`` (differentiable, *not* ``loss_``),
+    ``loss_critic``, ``loss_cost_critic``, and detached diagnostics ``entropy``
+    (``-mean log pi(a)``), ``ratio_max``, ``explained_variance``, ``cost_explained_variance``.
+    """
+
+    @dataclass
+    class _AcceptedKeys:
+        advantage: NestedKey = "advantage"
+        value_target: NestedKey = "value_target"
+        value: NestedKey = "state_value"
+        cost_advantage: NestedKey = "cost_advantage"
+        cost_value_target: NestedKey = "cost_value_target"
+        cost_value: NestedKey = "cost_value"
+        sample_log_prob: NestedKey = "action_log_prob"
+        action: NestedKey = "action"
+        reward: NestedKey = "reward"
+        cost: NestedKey = "cost"
+        done: NestedKey = "done"
+        terminated: NestedKey = "terminated"
+
+    default_keys = _AcceptedKeys
+    default_value_estimator = ValueEstimators.GAE
+
+    actor_network: TensorDictModule
+    critic_network: TensorDictModule
+    cost_critic_network: TensorDictModule
+
+    def __init__(
+        self,
+        actor_network: TensorDictModule,
+        critic_network: TensorDictModule,
+        cost_critic_network: TensorDictModule,
+        *,
+        normalize_advantage: bool = True,
+        critic_l2: float = 0.0,
+    ):
+        super().__init__()
+        if critic_l2 < 0:
+            raise ValueError(f"critic_l2 must be >= 0, got {critic_l2!r}")
+        self.actor_network = actor_network
+        self.critic_network = critic_network
+        self.cost_critic_network = cost_critic_network
+        self.normalize_advantage = normalize_advantage
+        self.critic_l2 = float(critic_l2)
+        self._cost_value_estimator: GAE | None = None
+
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        k = self.tensor_keys
+        keys = [k.action, k.sample_log_prob, ("next", k.reward), ("next", k.cost), ("next", k.done)]
+        keys += [("next", k.terminated)]
+        for net in (self.actor_network, self.critic_network, self.cost_critic_network):
+            keys += [key for key in net.in_keys if key not in keys]
+        return keys
+
+    @property
+    def out_keys(self) -> list[str]:
+        return [
+            "surrogate_reward",
+            "surrogate_cost",
+            "kl",
+            "loss_critic",
+            "loss_cost_critic",
+            "entropy",
+            "ratio_max",
+            "explained_variance",
+            "cost_explained_variance",
+        ]
+
+    # -- value estimation -------------------------------------------------------------------
+    def make_value_estimator(
+        self,
+        value_type: ValueEstimators = None,
+        *,
+        cost_gamma: float | None = None,
+        cost_lmbda: float | None = None,
+        **hyperparams,
+    ) -> CPOLoss:
+        """Build the reward GAE and the cost GAE (reward key ``cost``); only GAE is supported.
+
+        ``cost_gamma``/``cost_lmbda`` default to the reward ``gamma``/``lmbda``.
+        """
+        value_type = self.default_value_estimator if value_type is None else value_type
+        if value_type != ValueEstimators.GAE:
+            raise ValueError(f"CPOLoss supports only ValueEstimators.GAE, got {value_type!r}")
+        self.value_type = value_type
+        hp = {**default_value_kwargs(value_type), **hyperparams}
+        cost_hp = {**hp, "gamma": hp["gamma"] if cost_gamma is None else cost_gamma}
+        cost_hp["lmbda"] = hp["lmbda"] if cost_lmbda is None else cost_lmbda
+        self._value_estimator = GAE(value_network=self.critic_network, **hp)
+        self._cost_value_estimator = GAE(value_network=self.cost_critic_network, **cost_hp)
+        self._forward_value_estimator_keys()
+        return self
+
+    @property
+    def cost_value_estimator(self) -> GAE:
+        if self._cost_value_estimator is None:
+            self.make_value_estimator()
+        return self._cost_value_estimator
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        k = self.tensor_keys
+        common = {"done": k.done, "terminated": k.terminated, "sample_log_prob": k.sample_log_prob}
+        if self._value_estimator is not None:
+            self._value_estimator.set_keys(
+                advantage=k.advantage, value_target=k.value_target, value=k.value, reward=k.reward, **common
+            )
+        if self._cost_value_estimator is not None:
+            self._cost_value_estimator.set_keys(
+                advantage=k.cost_advantage,
+                value_target=k.cost_value_target,
+                value=k.cost_value,
+                reward=k.cost,
+                **common,
+            )
+
+    @torch.no_grad()
+    def estimate_advantages(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Write reward and cost advantages/targets in place where they are missing."""
+        keys = tensordict.keys(True)
+        if self.tensor_keys.advantage not in keys:
+            self.value_estimator(tensordict)
+        if self.tensor_keys.cost_advantage not in keys:
+            self.cost_value_estimator(tensordict)
+        return tensordict
+
+    # -- actor quantities -------------------------------------------------------------------
+    def _advantages(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        adv = td.get(self.tensor_keys.advantage).reshape(td.batch_size)
+        if self.normalize_advantage and adv.numel() > 1:
+            adv = (adv - adv.mean()) / adv.std().clamp_min(1e-8)
+        cost_adv = td.get(self.tensor_keys.cost_advantage).reshape(td.batch_size)
+        return adv, cost_adv - cost_adv.mean()
+
+    def surrogates(self, tensordict: TensorDictBase) -> TensorDict:
+        """``surrogate_reward``, ``surrogate_cost``, ``kl`` and ``ratio`` at the current actor parameters.
+
+        Needs advantages in ``tensordict`` (see :meth:`estimate_advantages`). This is the fast
+        path of the line search: no critic is evaluated.
+        """
+        adv, cost_adv = self._advantages(tensordict)
+        old_log_prob = tensordict.get(self.tensor_keys.sample_log_prob).reshape(tensordict.batch_size)
+        if old_log_prob.requires_grad:
+            raise RuntimeError(f"stored {self.tensor_keys.sample_log_prob!r} requires grad")
+        old_dist = self.actor_network.build_dist_from_params(tensordict)
+        dist = self.actor_network.get_dist(tensordict.copy())
+        log_prob = dist.log_prob(tensordict.get(self.tensor_keys.action)).reshape(tensordict.batch_size)
+        ratio = torch.exp(log_prob - old_log_prob)
+        kl = torch.distributions.kl_divergence(old_dist, dist).reshape(tensordict.batch_size)
+        return TensorDict(
+            {
+                "surrogate_reward": (ratio * adv).mean(),
+                "surrogate_cost": (ratio * cost_adv).mean(),
+                "kl": kl.mean(),
+                "ratio": ratio,
+                "log_prob": log_prob,
+            }
+        )
+
+    # -- critics ----------------------------------------------------------------------------
+    def _critic_loss(
+        self, td: TensorDictBase, net: TensorDictModule, value_key: NestedKey, target_key: NestedKey
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        pred = net(td.select(*net.in_keys).copy()).get(value_key)
+        target = td.get(target_key).reshape(pred.shape)
+        loss = (pred - target).pow(2).mean()
+        if self.critic_l2:
+            loss = loss + self.critic_l2 * sum(p.pow(2).sum() for p in net.parameters())
+        return loss, _explained_variance(pred.detach(), target)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        td = self.estimate_advantages(tensordict.copy())
+        sur = self.surrogates(td)
+        k = self.tensor_keys
+        loss_critic, ev = self._critic_loss(td, self.critic_network, k.value, k.value_target)
+        loss_cost_critic, cost_ev = self._critic_loss(td, self.cost_critic_network, k.cost_value, k.cost_value_target)
+        return TensorDict(
+            {
+                "surrogate_reward": sur["surrogate_reward"],
+                "surrogate_cost": sur["surrogate_cost"],
+                "kl": sur["kl"],
+                "loss_critic": loss_critic,
+                "loss_cost_critic": loss_cost_critic,
+                "entropy": -sur["log_prob"].detach().mean(),
+                "ratio_max": sur["ratio"].detach().max(),
+                "explained_variance": ev,
+                "cost_explained_variance": cost_ev,
+            }
+        )

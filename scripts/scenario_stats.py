@@ -1,0 +1,64 @@
+"""Per scenario: median straight/oracle energy ratio over seeds and oracle planning time on the 128x128 map.
+
+    python scripts/scenario_stats.py --seeds 20
+
+Writes results/scenario_stats.md (command, machine and seeds at the top). Last line: ``name: value``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from quasinav.planning import build_cost_graph, oracle_plan, straight_line_cost
+from quasinav.terrain import SCENARIO_NAMES, make_scenario
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--out", type=Path, default=Path("results/scenario_stats.md"))
+    args = parser.parse_args()
+    lines = [
+        "# Scenario routing gap and oracle speed",
+        "",
+        f"Command: `python scripts/scenario_stats.py --seeds {args.seeds}`; machine: {platform.machine()}, {os.cpu_count()} cores,"
+        f" {platform.system()}, Python {platform.python_version()}; seeds 0..{args.seeds - 1} (default start/goal).",
+        "Ratio = analytic energy of the straight start-goal route / energy of the grid-optimal (16-connected) route.",
+        "",
+        "| scenario | median ratio | min | max | median graph build (s) | median Dijkstra + path (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    worst = np.inf
+    for name in SCENARIO_NAMES:
+        ratios, build_s, plan_s = [], [], []
+        for seed in tqdm(range(args.seeds), desc=name, leave=False, disable=None):
+            sc = make_scenario(name, seed)
+            t0 = time.perf_counter()
+            graph = build_cost_graph(sc)
+            t1 = time.perf_counter()
+            plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc, graph=graph)
+            t2 = time.perf_counter()
+            ratios.append(straight_line_cost(sc.terrain, sc.start, sc.goal, sc) / plan.energy)
+            build_s.append(t1 - t0)
+            plan_s.append(t2 - t1)
+        med = float(np.median(ratios))
+        if name != "undulating":
+            worst = min(worst, med)
+        lines.append(f"| {name} | {med:.3f} | {min(ratios):.3f} | {max(ratios):.3f} | {np.median(build_s):.3f}"
+                     f" | {np.median(plan_s):.3f} |")
+    text = "\n".join(lines) + "\n"
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
+    print(text)
+    print(f"min_median_straight_over_oracle_hill_directional: {worst:.3f}")
+
+
+if __name__ == "__main__":
+    main()

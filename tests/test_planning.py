@@ -1,0 +1,146 @@
+"""Oracle planner: against a brute-force Dijkstra, asymmetry, straight-line bound, errors."""
+
+import dataclasses
+import heapq
+import math
+
+import numpy as np
+import pytest
+
+from quasinav.costs import EnergyModel
+from quasinav.planning import NoPathError, build_cost_graph, oracle_plan, path_energy, straight_line_cost
+from quasinav.terrain import TerrainMap, make_scenario
+
+
+def _brute_force_edges(sc):
+    """Edge list built cell by cell, from scalar calls of the energy model and the removal rules."""
+    t, safety, model = sc.terrain, sc.safety, EnergyModel()
+    nx, ny = t.shape
+    safe = lambda i, j: t.slope[i, j] <= math.radians(safety.unsafe_slope_deg) and not t.obstacle_mask[i, j]
+    offsets = [(a, b) for a in range(-2, 3) for b in range(-2, 3) if (a, b) != (0, 0) and {abs(a), abs(b)} != {2}
+               and not (abs(a) == 2 and b == 0) and not (a == 0 and abs(b) == 2)]
+    assert len(offsets) == 16
+    edges = {}
+    for i in range(nx):
+        for j in range(ny):
+            for di, dj in offsets:
+                a, b = i + di, j + dj
+                if not (0 <= a < nx and 0 <= b < ny) or not (safe(i, j) and safe(a, b)):
+                    continue
+                if abs(di) + abs(dj) == 3:
+                    mids = [(i + int(math.copysign(1, di)), j + int(math.copysign(1, dj)))]
+                    mids.append((i + (int(math.copysign(1, di)) if abs(di) == 2 else 0),
+                                 j + (int(math.copysign(1, dj)) if abs(dj) == 2 else 0)))
+                    if not all(safe(*m) for m in mids):
+                        continue
+                dd = t.resolution * math.hypot(di, dj)
+                dz = float(t.heights[a, b]) - float(t.heights[i, j])
+                g = 0.5 * (t.gradient[i, j].astype(float) + t.gradient[a, b].astype(float))
+                ux, uy = di / math.hypot(di, dj), dj / math.hypot(di, dj)
+                if abs(dz) / dd > math.tan(math.radians(safety.unsafe_pitch_deg)):
+                    continue
+                if abs(-uy * g[0] + ux * g[1]) > math.tan(math.radians(safety.unsafe_roll_deg)):
+                    continue
+                crr = 0.5 * (float(t.rolling_resistance[i, j]) + float(t.rolling_resistance[a, b]))
+                edges[(i * ny + j, a * ny + b)] = float(model.segment_energy(dd, dz, crr))
+    return edges
+
+
+def _heap_dijkstra(edges, n, source):
+    adj = [[] for _ in range(n)]
+    for (u, v), w in edges.items():
+        adj[u].append((v, w))
+    dist = [math.inf] * n
+    dist[source] = 0.0
+    heap = [(0.0, source)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if d > dist[u]:
+            continue
+        for v, w in adj[u]:
+            if d + w < dist[v]:
+                dist[v] = d + w
+                heapq.heappush(heap, (dist[v], v))
+    return np.array(dist)
+
+
+@pytest.mark.parametrize("name", ["undulating", "hill"])
+def test_graph_and_oracle_match_brute_force_dijkstra(name):
+    sc = make_scenario(name, seed=5, size=20, resolution=1.0, n_rocks=3, hill_sigma=3.0, hill_height=3.0)
+    edges = _brute_force_edges(sc)
+    graph = build_cost_graph(sc)
+    coo = graph.matrix.tocoo()
+    ours = {(int(u), int(v)): float(w) for u, v, w in zip(coo.row, coo.col, coo.data)}
+    assert ours.keys() == edges.keys()
+    np.testing.assert_allclose([ours[k] for k in edges], list(edges.values()), rtol=1e-9)
+    n = graph.shape[0] * graph.shape[1]
+    source = int(np.flatnonzero(graph.safe)[0])
+    reference = _heap_dijkstra(edges, n, source)
+    from scipy.sparse import csgraph
+
+    got = csgraph.dijkstra(graph.matrix, indices=source)
+    np.testing.assert_allclose(got, reference, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["undulating", "hill", "directional"])
+def test_oracle_no_worse_than_straight_line(name):
+    for seed in range(3):
+        sc = make_scenario(name, seed)
+        plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+        assert plan.energy <= straight_line_cost(sc.terrain, sc.start, sc.goal, sc)
+        assert plan.waypoints[0] == pytest.approx(sc.start, abs=sc.terrain.resolution)
+        assert plan.waypoints[-1] == pytest.approx(sc.goal, abs=sc.terrain.resolution)
+        # the integrated energy of the route agrees with the graph's sum of edge energies
+        assert plan.energy == pytest.approx(plan.cost, rel=0.05)
+
+
+@pytest.mark.parametrize("name", ["hill", "directional"])
+def test_oracle_costs_are_asymmetric(name):
+    sc = make_scenario(name, seed=0)
+    there = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+    back = oracle_plan(sc.terrain, sc.goal, sc.start, sc)
+    assert abs(there.cost - back.cost) / min(there.cost, back.cost) > 0.02
+
+
+def test_oracle_avoids_unsafe_cells_and_is_deterministic():
+    sc = make_scenario("hill", seed=1)
+    plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+    assert sc.free_mask[plan.cells[:, 0], plan.cells[:, 1]].all()
+    sc2 = make_scenario("hill", seed=1)
+    plan2 = oracle_plan(sc2.terrain, sc2.start, sc2.goal, sc2)
+    np.testing.assert_array_equal(plan.cells, plan2.cells)
+    assert plan.cost == plan2.cost
+
+
+def test_scenario_objective_differs_from_energy_objective_and_is_nonnegative():
+    sc = make_scenario("hill", seed=2)
+    g = build_cost_graph(sc, objective="scenario")
+    assert (g.matrix.data > 0).all() and np.isfinite(g.matrix.data).all()
+    plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc, objective="scenario")
+    assert plan.cost > 0 and plan.energy > 0
+
+
+def test_path_energy_grows_with_length_on_flat_ground():
+    sc = make_scenario("undulating", seed=0, slope_p95_deg=1e-6, micro_roughness=0.0)
+    a = path_energy(sc, [[-5, 8], [0, 8]])
+    b = path_energy(sc, [[-5, 8], [5, 8]])
+    assert b > 1.5 * a
+
+
+def test_oracle_errors_are_clear():
+    sc = make_scenario("hill", seed=0)
+    with pytest.raises(ValueError, match="outside the map"):
+        oracle_plan(sc.terrain, (100.0, 0.0), sc.goal, sc)
+    crest = np.unravel_index(np.argmax(sc.terrain.slope), sc.terrain.shape)
+    with pytest.raises(ValueError, match="unsafe"):
+        oracle_plan(sc.terrain, tuple(float(v) for v in sc.terrain.xy_of(*crest)), sc.goal, sc)
+    with pytest.raises(ValueError, match="objective"):
+        build_cost_graph(sc, objective="time")
+    with pytest.raises(ValueError, match="connectivity"):
+        build_cost_graph(sc, connectivity=6)
+    open_field = make_scenario("undulating", seed=0, n_rocks=0)
+    t = open_field.terrain
+    wall = [[0.0, y, 0.4] for y in np.arange(-16.0, 16.5, 0.5)]
+    walled = dataclasses.replace(open_field, terrain=TerrainMap(t.heights, t.classes, t.resolution, obstacles=wall))
+    with pytest.raises(NoPathError):
+        oracle_plan(walled.terrain, walled.start, walled.goal, walled)
