@@ -17,7 +17,7 @@ from quasinav.costs.scenario_costs import Transition
 from quasinav.planning.cost_graph import CostGraph, build_cost_graph
 from quasinav.terrain.scenarios import Scenario
 
-__all__ = ["Plan", "oracle_plan", "straight_line_cost", "path_energy", "path_cost", "NoPathError"]
+__all__ = ["Plan", "oracle_plan", "straight_line_cost", "energy_profile", "path_energy", "path_cost", "NoPathError"]
 
 
 class NoPathError(RuntimeError):
@@ -61,11 +61,16 @@ def _segments(scenario: Scenario, waypoints: np.ndarray, step: float | None) -> 
     )
 
 
-def path_energy(scenario: Scenario, waypoints, step: float | None = None, model: EnergyModel | None = None) -> float:
-    """Analytic energy (J) of driving a polyline at nominal speed, integrated in pieces of ``step`` metres."""
+def energy_profile(scenario: Scenario, waypoints, step: float | None = None, model: EnergyModel | None = None):
+    """Per-piece analytic energy (J) and rise (m) of a polyline driven at nominal speed, in pieces of ``step`` m."""
     tr = _segments(scenario, np.asarray(waypoints, dtype=np.float64), step)
     crr = tr.crr if scenario.grain is None else tr.crr * scenario.costs.direction_factor(tr.heading, tr.phi)
-    return float(np.sum((model or EnergyModel()).segment_energy(tr.dd, tr.dz, crr)))
+    return (model or EnergyModel()).segment_energy(tr.dd, tr.dz, crr), tr.dz
+
+
+def path_energy(scenario: Scenario, waypoints, step: float | None = None, model: EnergyModel | None = None) -> float:
+    """Analytic energy (J) of driving a polyline at nominal speed, integrated in pieces of ``step`` metres."""
+    return float(np.sum(energy_profile(scenario, waypoints, step, model)[0]))
 
 
 def path_cost(scenario: Scenario, waypoints, step: float | None = None) -> float:

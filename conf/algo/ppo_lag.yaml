@@ -1,0 +1,14 @@
+# PPO-Lagrangian: first-order constrained baseline.
+name: ppo_lag
+gamma: 0.99
+gae_lambda: 0.95
+cost_limit: 0.05
+hidden: 128
+critic_lr: 1.0e-3
+actor_lr: 3.0e-4
+ppo_epochs: 10
+clip_epsilon: 0.2
+lagrangian_lr: 0.05
+use_embedding: false
+quasimetric_baseline: false
+shaping: false

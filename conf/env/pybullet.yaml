@@ -1,0 +1,9 @@
+# The PyBullet Husky (physics reference). workers > 0 spreads clients over processes.
+backend: pybullet
+num_envs: 4
+max_steps: 600
+physics_hz: 120
+control_hz: 10
+device: cpu
+workers: 0
+mp_start_method: null

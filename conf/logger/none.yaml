@@ -1,0 +1,2 @@
+# metrics.csv is still written; nothing else.
+backend: none

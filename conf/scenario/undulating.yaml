@@ -1,0 +1,4 @@
+name: undulating
+train_maps: 8
+eval_map_offset: 1000
+params: {}

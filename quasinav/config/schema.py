@@ -1,0 +1,263 @@
+"""Dataclass schemas of the Hydra configs, registered in Hydra's ConfigStore.
+
+Composition checks names and types: a typo'd key, an unknown group option or an unknown enum value
+(scenario, backend, algo, head, tightening, logger) fails inside ``compose``. Value ranges (a cost limit
+outside (0, 1), a negative learning rate, ...) are checked by :func:`validate`, which every entry point
+calls right after composing, before any work starts; each message names the offending key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig, OmegaConf
+
+__all__ = ["TrainConfig", "EvalConfig", "validate", "register_configs"]
+
+
+class ScenarioName(Enum):
+    undulating = "undulating"
+    hill = "hill"
+    directional = "directional"
+
+
+class Backend(Enum):
+    pybullet = "pybullet"
+    twin = "twin"
+
+
+class AlgoName(Enum):
+    quasinav = "quasinav"
+    cpo = "cpo"
+    ppo_lag = "ppo_lag"
+    ppo = "ppo"
+
+
+class HeadName(Enum):
+    asym_norm = "asym_norm"
+    iqe = "iqe"
+    sum = "sum"
+
+
+class EmbeddingLoss(Enum):
+    cost = "cost"
+    contrastive = "contrastive"
+
+
+class TighteningKind(Enum):
+    none = "none"
+    ucb = "ucb"
+    integral = "integral"
+    pi = "pi"
+    fixed = "fixed"
+
+
+class LoggerBackend(Enum):
+    wandb = "wandb"
+    csv = "csv"
+    none = "none"
+
+
+def _positive(key: str, value) -> None:
+    if not value > 0:
+        raise ValueError(f"{key} must be > 0, got {value}")
+
+
+def _non_negative(key: str, value) -> None:
+    if not value >= 0:
+        raise ValueError(f"{key} must be >= 0, got {value}")
+
+
+def _open_unit(key: str, value) -> None:
+    if not 0 < value < 1:
+        raise ValueError(f"{key} must lie in (0, 1), got {value}")
+
+
+@dataclass
+class ScenarioConfig:
+    """Which scenario, which training maps (seeds) and generator overrides (see ScenarioParams)."""
+
+    name: ScenarioName = ScenarioName.hill
+    train_maps: int = 8  # training terrains: seeds 0..train_maps-1
+    eval_map_offset: int = 1000  # held-out terrains: seeds eval_map_offset + k
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        _positive("scenario.train_maps", self.train_maps)
+        _non_negative("scenario.eval_map_offset", self.eval_map_offset)
+        if self.eval_map_offset < self.train_maps:
+            raise ValueError(f"scenario.eval_map_offset ({self.eval_map_offset}) overlaps the training maps "
+                             f"(0..{self.train_maps - 1})")
+
+
+@dataclass
+class EnvConfig:
+    """Simulator backend and physics settings."""
+
+    backend: Backend = Backend.twin
+    num_envs: int = 8
+    max_steps: int = 600  # 60 s at 10 Hz
+    physics_hz: int = 120
+    control_hz: int = 10
+    device: str = "cpu"
+    workers: int = 0  # >0: PyBullet clients in that many worker processes (ParallelEnv)
+    mp_start_method: Optional[str] = None  # "fork" for joblib sweeps with workers > 0
+
+    def __post_init__(self):
+        _positive("env.num_envs", self.num_envs)
+        _positive("env.max_steps", self.max_steps)
+        _positive("env.control_hz", self.control_hz)
+        if self.physics_hz % self.control_hz:
+            raise ValueError(f"env.physics_hz ({self.physics_hz}) must be a multiple of env.control_hz ({self.control_hz})")
+        _non_negative("env.workers", self.workers)
+
+
+@dataclass
+class TighteningConfig:
+    """Adaptive constraint tightening d_k = delta - m_k (quasinav.safe tighteners)."""
+
+    kind: TighteningKind = TighteningKind.pi
+    z: float = 1.645  # one-sided 95% upper confidence
+    eta: float = 0.5  # integral gain
+    m_max: float = 0.05  # margin cap (violation-rate units)
+    fixed_margin: float = 0.01  # the "fixed" variant's constant margin
+
+    def __post_init__(self):
+        _non_negative("tightening.z", self.z)
+        _non_negative("tightening.eta", self.eta)
+        _non_negative("tightening.m_max", self.m_max)
+        _non_negative("tightening.fixed_margin", self.fixed_margin)
+
+
+@dataclass
+class QuasimetricConfig:
+    """The quasimetric head d(s, g) trained online on the traversal cost."""
+
+    head: HeadName = HeadName.iqe
+    loss: EmbeddingLoss = EmbeddingLoss.cost
+    dim: int = 64
+    components: int = 8  # IQE components (dim must be divisible)
+    hidden: int = 128
+    lr: float = 1e-3
+    updates_per_iter: int = 20
+    batch_size: int = 256
+
+    def __post_init__(self):
+        for key in ("dim", "components", "hidden", "updates_per_iter", "batch_size"):
+            _positive(f"quasimetric.{key}", getattr(self, key))
+        _positive("quasimetric.lr", self.lr)
+        if self.dim % self.components:
+            raise ValueError(f"quasimetric.dim ({self.dim}) must be divisible by quasimetric.components ({self.components})")
+
+
+@dataclass
+class AlgoConfig:
+    """The learner: CPO-family (quasinav, cpo) or first-order (ppo_lag, ppo), and the quasimetric uses."""
+
+    name: AlgoName = AlgoName.quasinav
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    cost_limit: float = 0.05  # delta_v: allowed per-step violation rate
+    target_kl: float = 0.01
+    hidden: int = 128
+    critic_lr: float = 1e-3
+    critic_epochs: int = 10
+    actor_lr: float = 3e-4  # first-order methods
+    ppo_epochs: int = 10
+    clip_epsilon: float = 0.2
+    lagrangian_lr: float = 0.05
+    use_embedding: bool = True  # quasimetric embedding features for actor and critics
+    quasimetric_baseline: bool = True  # V(s, g) = -d(s, g) + learned residual
+    shaping: bool = True  # potential-based shaping with Phi(s) = -d(s, g)
+
+    def __post_init__(self):
+        _open_unit("algo.gamma", self.gamma)
+        if not 0 <= self.gae_lambda <= 1:
+            raise ValueError(f"algo.gae_lambda must lie in [0, 1], got {self.gae_lambda}")
+        _open_unit("algo.cost_limit", self.cost_limit)
+        for key in ("target_kl", "critic_lr", "actor_lr", "clip_epsilon", "lagrangian_lr", "hidden",
+                    "critic_epochs", "ppo_epochs"):
+            _positive(f"algo.{key}", getattr(self, key))
+
+    @property
+    def uses_quasimetric(self) -> bool:
+        return self.use_embedding or self.quasimetric_baseline or self.shaping
+
+
+@dataclass
+class LoggerConfig:
+    """wandb (offline unless WANDB_MODE says otherwise), csv, or none; metrics.csv is written always."""
+
+    backend: LoggerBackend = LoggerBackend.csv
+    mode: str = "offline"
+    project: str = "quasinav"
+    group: Optional[str] = None
+    tags: list[str] = field(default_factory=list)
+
+    def __post_init__(self):
+        if self.mode not in ("online", "offline", "disabled", "dryrun"):
+            raise ValueError(f"logger.mode must be online, offline, disabled or dryrun, got {self.mode!r}")
+
+
+@dataclass
+class EvalConfig:
+    """Held-out evaluation: fixed seeded terrains and start/goal pairs, deterministic policy."""
+
+    backend: Backend = Backend.pybullet
+    episodes: int = 10
+    seed: int = 12345
+    max_steps: int = 600
+    every: int = 0  # evaluate every N iterations during training (0: only at the end)
+
+    def __post_init__(self):
+        _positive("eval.episodes", self.episodes)
+        _positive("eval.max_steps", self.max_steps)
+        _non_negative("eval.every", self.every)
+
+
+@dataclass
+class TrainConfig:
+    """Primary config of ``quasinav-train``."""
+
+    seed: int = 0
+    iterations: int = 50
+    checkpoint_every: int = 5
+    resume: Optional[str] = None  # a run directory to continue
+    experiment: str = "default"
+    ablation: str = "full"
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    tightening: TighteningConfig = field(default_factory=TighteningConfig)
+    quasimetric: QuasimetricConfig = field(default_factory=QuasimetricConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def __post_init__(self):
+        _non_negative("seed", self.seed)
+        _positive("iterations", self.iterations)
+        _positive("checkpoint_every", self.checkpoint_every)
+
+
+@dataclass
+class EvalRunConfig:
+    """Primary config of ``quasinav-eval``: a trained run directory and the evaluation settings."""
+
+    run_dir: str = "???"
+    checkpoint: str = "final"  # "final", "latest" or a file name inside the run's checkpoints/
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+
+def validate(cfg: DictConfig):
+    """Build the typed config object (runs every range check); raises ValueError naming the bad key."""
+    return OmegaConf.to_object(cfg)
+
+
+def register_configs() -> None:
+    """Register the schemas so ``conf/train.yaml`` and ``conf/eval.yaml`` can name them in their defaults."""
+    cs = ConfigStore.instance()
+    cs.store(name="train_schema", node=TrainConfig)
+    cs.store(name="eval_schema", node=EvalRunConfig)

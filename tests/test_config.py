@@ -1,0 +1,91 @@
+"""Hydra configs: every combination composes; the schema rejects typos and bad values by key."""
+
+import itertools
+
+import pytest
+from hydra.errors import ConfigCompositionException, MissingConfigException
+
+from quasinav.config.compose import compose_config
+
+SCENARIOS = ("undulating", "hill", "directional")
+ALGOS = ("quasinav", "cpo", "ppo_lag", "ppo")
+ABLATIONS = ("full", "no_embedding", "no_tightening")
+
+
+@pytest.mark.parametrize("scenario, algo, ablation", list(itertools.product(SCENARIOS, ALGOS, ABLATIONS)))
+def test_every_combination_composes(scenario, algo, ablation):
+    cfg = compose_config("train", [f"scenario={scenario}", f"algo={algo}", f"ablation={ablation}"])
+    assert cfg.scenario.name.value == scenario and cfg.algo.name.value == algo and cfg.ablation == ablation
+
+
+def test_ablations_change_what_they_say():
+    full = compose_config("train", ["ablation=full"])
+    assert full.algo.use_embedding and full.algo.shaping and full.algo.quasimetric_baseline
+    assert full.tightening.kind.value == "pi"
+    no_emb = compose_config("train", ["ablation=no_embedding"])
+    assert not (no_emb.algo.use_embedding or no_emb.algo.shaping or no_emb.algo.quasimetric_baseline)
+    assert no_emb.tightening.kind.value == "pi"
+    no_tight = compose_config("train", ["ablation=no_tightening"])
+    assert no_tight.tightening.kind.value == "none" and no_tight.algo.use_embedding
+    # the command line still wins over the ablation file
+    assert compose_config("train", ["ablation=no_embedding", "algo.shaping=true"]).algo.shaping
+
+
+@pytest.mark.parametrize("group, options", [("tightening", ["none", "ucb", "integral", "pi", "fixed"]),
+                                            ("quasimetric", ["asym_norm", "iqe", "sum"]),
+                                            ("logger", ["csv", "none", "wandb"]), ("env", ["twin", "pybullet"])])
+def test_group_options_compose(group, options):
+    for option in options:
+        compose_config("train", [f"{group}={option}"])
+
+
+@pytest.mark.parametrize(
+    "override, error, message",
+    [
+        ("scenario=mars", MissingConfigException, "scenario/mars"),
+        ("algo.cost_limt=0.1", ConfigCompositionException, "algo.cost_limt"),
+        ("env.backend=gazebo", ConfigCompositionException, "env.backend"),
+        ("algo.cost_limit=-0.1", ValueError, "algo.cost_limit must lie in \\(0, 1\\), got -0.1"),
+        ("algo.cost_limit=1.5", ValueError, "algo.cost_limit"),
+        ("algo.gamma=1.0", ValueError, "algo.gamma"),
+        ("quasimetric.dim=30", ValueError, "quasimetric.dim \\(30\\) must be divisible"),
+        ("env.physics_hz=125", ValueError, "env.physics_hz"),
+        ("iterations=0", ValueError, "iterations must be > 0"),
+        ("logger.mode=sometimes", ValueError, "logger.mode"),
+        ("scenario.eval_map_offset=3", ValueError, "scenario.eval_map_offset"),
+    ],
+)
+def test_bad_configs_fail_naming_the_key(override, error, message):
+    with pytest.raises(error, match=message):
+        compose_config("train", [override])
+
+
+def test_typo_in_an_ablation_file_fails(tmp_path):
+    """A user-supplied ablation with a misspelt key must not compose silently."""
+    from hydra import compose, initialize_config_dir
+
+    from quasinav._paths import config_dir
+    from quasinav.config.schema import register_configs
+
+    (tmp_path / "ablation").mkdir()
+    (tmp_path / "ablation" / "typo.yaml").write_text("# @package _global_\nalgo:\n  use_embeding: false\n")
+    register_configs()
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        with pytest.raises(ConfigCompositionException, match="use_embeding"):
+            compose("train", overrides=["ablation=typo", f"hydra.searchpath=[file://{tmp_path}]"])
+
+
+def test_wandb_logger_defaults_offline_and_groups(monkeypatch):
+    monkeypatch.delenv("WANDB_MODE", raising=False)
+    cfg = compose_config("train", ["logger=wandb", "ablation=no_tightening", "scenario=directional"])
+    assert cfg.logger.mode == "offline"
+    assert cfg.logger.group == "default/directional/no_tightening"
+    assert list(cfg.logger.tags) == ["directional", "quasinav", "no_tightening"]
+    monkeypatch.setenv("WANDB_MODE", "disabled")
+    assert compose_config("train", ["logger=wandb"]).logger.mode == "disabled"
+
+
+def test_experiment_presets_compose():
+    for exp in ("table1", "table2", "smoke"):
+        cfg = compose_config("train", [f"experiment={exp}"])
+        assert cfg.experiment == exp

@@ -1,0 +1,114 @@
+"""Statistics, metrics.csv logging, episode metrics and the aggregation into results tables."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from quasinav.aggregate import load_runs, main as aggregate_main
+from quasinav.config.compose import compose_config
+from quasinav.metrics import Episode, episode_metrics, route_agreement, summarise, uphill_energy_share
+from quasinav.planning import oracle_plan
+from quasinav.run_logger import RunLogger, read_metrics
+from quasinav.stats import format_mean_ci, mean_ci
+from quasinav.terrain import make_scenario
+
+
+def test_mean_ci_matches_scipy_interval():
+    x = [0.8, 0.9, 0.85, 0.7, 0.95]
+    m, h, n = mean_ci(x)
+    lo, hi = stats.t.interval(0.95, len(x) - 1, loc=np.mean(x), scale=stats.sem(x))
+    assert (m, n) == (pytest.approx(np.mean(x)), 5) and h == pytest.approx((hi - lo) / 2)
+    assert math.isnan(mean_ci([1.0])[1]) and mean_ci([])[2] == 0
+    assert format_mean_ci([5.0]) == "5.0 (n=1)" and format_mean_ci([float("nan")]) == "n/a"
+
+
+def test_run_logger_writes_csv_and_appends_on_resume(tmp_path):
+    cfg = compose_config("train", ["logger=csv"])
+    with RunLogger(cfg, tmp_path) as log:
+        log.log({"train/a": 1.0, "train/b": float("nan")}, step=10)
+    with RunLogger(cfg, tmp_path, resume=True) as log:
+        log.log({"train/a": 2.0}, step=20)
+    assert read_metrics(tmp_path / "metrics.csv") == {"train/a": [(10, 1.0), (20, 2.0)]}
+    with RunLogger(compose_config("train", ["logger=none"]), tmp_path / "none") as log:
+        log.log({"train/a": 1.0}, step=1)
+    assert not (tmp_path / "none" / "metrics.csv").exists()
+
+
+def test_wandb_logger_disabled_mode_runs_without_network(tmp_path, monkeypatch):
+    monkeypatch.setenv("WANDB_MODE", "disabled")
+    cfg = compose_config("train", ["logger=wandb"])
+    with RunLogger(cfg, tmp_path) as log:
+        log.log({"train/a": 1.0}, step=1)
+        assert log.wandb_run is not None
+    assert read_metrics(tmp_path / "metrics.csv") == {"train/a": [(1, 1.0)]}
+
+
+def _densify(points, step=0.25):
+    out = [points[0]]
+    for a, b in zip(points[:-1], points[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        out += [a + (b - a) * k / n for k in range(1, n + 1)]
+    return np.array(out)
+
+
+def test_episode_metrics_of_the_oracle_route_give_ratio_one():
+    sc = make_scenario("hill", seed=0)
+    plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+    from quasinav.planning import energy_profile
+
+    pos = _densify(plan.waypoints)
+    per_step = [float(energy_profile(sc, pos[i:i + 2])[0].sum()) for i in range(len(pos) - 1)]
+    ep = Episode(pos, per_step, np.zeros(len(per_step)), reached=True, failure=0)
+    m = episode_metrics(sc, ep, plan, cost_limit=0.05)
+    assert m["oracle_energy_ratio"] == pytest.approx(1.0, rel=0.02)
+    assert m["success"] == 1.0 and m["route_agreement"] == 1.0 and m["violation_rate"] == 0.0
+    straight = _densify(np.array([sc.start, sc.goal]))
+    assert route_agreement(straight, plan.waypoints) < 0.5
+    # the straight route climbs the hill: more of its energy is spent uphill than the oracle's
+    assert uphill_energy_share(sc, straight) > uphill_energy_share(sc, plan.waypoints)
+
+
+def test_episode_metrics_success_needs_safety_and_summary_weights_steps():
+    sc = make_scenario("hill", seed=0)
+    plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+    pos = _densify(plan.waypoints)
+    unsafe = np.zeros(len(pos) - 1)
+    unsafe[:10] = 1.0
+    m = episode_metrics(sc, Episode(pos, np.ones(len(pos) - 1), unsafe, True, 0), plan, cost_limit=0.01)
+    assert m["reached"] == 1.0 and m["success"] == 0.0 and m["violation_episode"] == 1.0
+    s = summarise([m, dict(m, violation_rate=0.0, steps=3 * m["steps"], success=1.0)])
+    assert s["success_rate"] == 0.5
+    assert s["violation_rate"] == pytest.approx(m["violation_rate"] / 4)
+    with pytest.raises(ValueError, match="T\\+1 positions"):
+        Episode(pos, np.ones(3), np.zeros(3), True, 0)
+
+
+def _fake_run(root, scenario, algo, ablation, seed, success, energy, violation):
+    run = root / f"{scenario}_{algo}_{ablation}_{seed}"
+    run.mkdir(parents=True)
+    (run / "metrics.csv").write_text("step,key,value\n" + "".join(
+        f"{s},train/success_rate,{success * s / 30}\n" for s in (10, 20, 30)))
+    metrics = dict(success_rate=success, energy_per_straight_m=energy, energy_per_travelled_m=energy * 0.9,
+                   oracle_energy_ratio=1.1, violation_rate=violation, violation_episodes=0.1,
+                   uphill_energy_share=0.5, spearman_d_oracle=0.9)
+    (run / "eval.json").write_text(json.dumps(dict(scenario=scenario, algo=algo, ablation=ablation, seed=seed,
+                                                   backend="pybullet", episodes=4, frames=30, metrics=metrics)))
+
+
+def test_aggregate_writes_tables_with_cis_and_figures(tmp_path, capsys):
+    for seed, (succ, energy) in enumerate([(0.9, 140.0), (0.8, 150.0)]):
+        _fake_run(tmp_path / "sweep", "hill", "quasinav", "full", seed, succ, energy, 0.02)
+        _fake_run(tmp_path / "sweep", "hill", "quasinav", "no_tightening", seed, succ - 0.1, energy + 5, 0.05)
+    assert len(load_runs(tmp_path / "sweep")) == 4
+    aggregate_main(["--in", str(tmp_path / "sweep"), "--out", str(tmp_path / "results")])
+    table = (tmp_path / "results" / "table_ablations.md").read_text()
+    half = mean_ci([90.0, 80.0])[1]
+    assert f"85.0 ± {half:.1f} (n=2)" in table and "quasinav (no_tightening)" in table
+    assert "seeds [0, 1]" in table
+    for name in ("table_methods.md", "table_methods.csv", "ablation_bars.png", "curves_train_success_rate.png"):
+        assert (tmp_path / "results" / name).stat().st_size > 0
+    with pytest.raises(FileNotFoundError, match="no eval.json"):
+        load_runs(tmp_path / "results")
