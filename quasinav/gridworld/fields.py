@@ -2,7 +2,7 @@
 
 * ``slope``: Gaussian hill plus a tilt, ``c = 1 + 2 relu(dh) + 0.3 relu(-dh)``;
   conservative asymmetry (a potential difference), costs close to step counts.
-* ``mud``: a mud band (5 per step inside) and a steep hill, ``c = 1 + 2 (mud_i + mud_j) + 6 relu(dh) + 0.3 relu(-dh)``;
+* ``mud``: a mud band (7 per step inside) and a steep hill, ``c = 1 + 3 (mud_i + mud_j) + 6 relu(dh) + 0.3 relu(-dh)``;
   conservative, but costs and step counts disagree.
 * ``vortex``: ``c = 1 + 1.5 relu(-cos(move, counter-clockwise tangent))``; rotational,
   non-zero circulation.
@@ -52,7 +52,7 @@ def mud_field(size: int = 10) -> GridWorld:
     xy, src, dst = _lattice(size)
     h = 3.0 * np.exp(-((xy - [0.7 * size, 0.3 * size]) ** 2).sum(-1) / (2 * (size / 4) ** 2))
     mud = ((xy[:, 1] >= 0.3 * size) & (xy[:, 1] < 0.7 * size) & (xy[:, 0] < 0.7 * size)).astype(float)
-    cost = 1.0 + 2.0 * (mud[src] + mud[dst]) + _slope_costs(h, src, dst, 6.0, 0.3)
+    cost = 1.0 + 3.0 * (mud[src] + mud[dst]) + _slope_costs(h, src, dst, 6.0, 0.3)
     return GridWorld.from_edges("mud", xy, src, dst, cost)
 
 

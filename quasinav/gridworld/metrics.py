@@ -32,6 +32,19 @@ def potential_fit_r2(table: np.ndarray) -> float:
     return float(1.0 - (residual**2).sum() / total)
 
 
+def triangle_violation(table: np.ndarray) -> float:
+    """Largest ``T[i, k] - (T[i, j] + T[j, k])`` over all triples (<= 0 for a quasimetric).
+
+    Examples:
+        >>> triangle_violation(np.array([[0.0, 1.0, 5.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0]]))
+        3.0
+    """
+    shortcut = np.full_like(table, np.inf)
+    for j in range(table.shape[0]):
+        np.minimum(shortcut, table[:, j, None] + table[None, j, :], out=shortcut)
+    return float((table - shortcut).max())
+
+
 def greedy_rollouts(
     world: GridWorld, table: np.ndarray, queries: np.ndarray, max_steps: int | None = None
 ) -> tuple[float, float]:
@@ -66,7 +79,7 @@ def compare_with_ground_truth(
 
     ``asym_corr`` is Pearson's correlation of ``d - d^T`` with ``D* - D*^T`` over unordered
     pairs; ``d_over_dstar`` the median ratio; ``potential_r2`` the :func:`potential_fit_r2` of
-    the learned table.
+    the learned table; ``triangle_violation`` that of :func:`triangle_violation`.
     """
     d_star, steps = world.shortest_paths(), world.step_counts()
     n = world.num_states
@@ -82,6 +95,7 @@ def compare_with_ground_truth(
         "asym_corr": float(pearsonr((table - table.T)[upper], (d_star - d_star.T)[upper])[0]),
         "d_over_dstar": float(np.median(table[off] / d_star[off])),
         "potential_r2": potential_fit_r2(table),
+        "triangle_violation": triangle_violation(table),
         "greedy_success": success,
         "greedy_cost_ratio": cost_ratio,
     }

@@ -21,7 +21,7 @@ from quasinav.quasimetrics import (
 
 
 class QuasimetricContrastiveLoss(LossModule):
-    r"""QuasiNav's contrastive loss on state-action embeddings (paper, Sec. III, eq. for L).
+    r"""QuasiNav's contrastive loss on state-action embeddings (paper, "Quasimetric Embedding").
 
     ``L = R_t d(e(s, a), e(s', a'))^2 + R_t max(0, m - d(e(s, a), e(s'', a'')))``
 

@@ -1,4 +1,4 @@
-"""Planning: the grid-optimal oracle and its cost graph."""
+"""Planning: the grid-optimal oracle and its cost graph, and A* with a learned quasimetric (Proposition 1)."""
 
 from quasinav.planning.cost_graph import OBJECTIVES, CostGraph, build_cost_graph, edge_offsets
 from quasinav.planning.oracle import (
@@ -9,6 +9,13 @@ from quasinav.planning.oracle import (
     path_cost,
     path_energy,
     straight_line_cost,
+)
+from quasinav.planning.quasimetric_astar import (
+    QuasimetricAStar,
+    QuasimetricPlanner,
+    SearchResult,
+    astar,
+    calibration_factor,
 )
 
 __all__ = [
@@ -23,4 +30,9 @@ __all__ = [
     "path_cost",
     "path_energy",
     "straight_line_cost",
+    "QuasimetricAStar",
+    "QuasimetricPlanner",
+    "SearchResult",
+    "astar",
+    "calibration_factor",
 ]
