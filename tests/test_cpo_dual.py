@@ -113,7 +113,7 @@ def test_sign_regression_example():
         (0.0, 0.0, 1.0, -0.05, 2),  # g = 0, feasible
         (0.0, 0.0, 1.0, -1.0, 3),  # g = 0, whole trust region feasible
         (1.0, 2.0, 1.0, 0.05, 1),  # A = q - r^2/s < 0 from an inexact CG
-        (1.0, 0.5, 1.0, 0.2, None),  # B == 0 exactly: boundary touches the trust region
+        (1.0, 0.5, 12.5, 0.5, 1),  # B == 0 exactly: boundary touches the trust region
         (1.0, 0.5, 1e-4, 10.0, 0),  # hopeless: recovery
     ],
 )
@@ -132,7 +132,8 @@ def test_edge_cases_finite(q, r, s, c, case, direction):
 def test_g_zero_violated_goes_to_the_boundary():
     """q = r = 0, c > 0: the min-KL point on the constraint boundary, x = -(c/s) H^-1 b."""
     co = step_coefficients("cpo", 0.0, 0.0, 4.0, 0.1, DELTA)
-    assert co.coef_g * 0 == 0 and co.coef_b == pytest.approx(0.1 / 4.0)
+    assert co.dual.case == 1
+    assert co.coef_b == pytest.approx(0.1 / 4.0)
 
 
 def test_pcpo_projects_trpo_step_onto_the_constraint():

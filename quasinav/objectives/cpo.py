@@ -16,7 +16,7 @@ Example:
     >>> cost_critic = ValueOperator(MLP(3, 1, num_cells=[8]), in_keys=["observation"], out_keys=["cost_value"])
     >>> loss = CPOLoss(actor, critic, cost_critic)
     >>> loss.set_keys(cost="unsafe")  # the constraint signal read at ("next", "unsafe")
-    >>> loss.make_value_estimator(gamma=0.99, lmbda=0.95, cost_gamma=0.99, cost_lmbda=0.97)
+    >>> loss = loss.make_value_estimator(gamma=0.99, lmbda=0.95, cost_gamma=0.99, cost_lmbda=0.97)
     >>> sorted(k for k in loss.out_keys if k.startswith("loss_"))
     ['loss_cost_critic', 'loss_critic']
 """
@@ -30,15 +30,12 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
-from torchrl.objectives.utils import ValueEstimators, default_value_kwargs
+from torchrl.objectives.utils import ValueEstimators
 from torchrl.objectives.value import GAE
 
+from quasinav.safe.critics import critic_mse, make_gae, require_next, set_cost_gae_keys
+
 __all__ = ["CPOLoss"]
-
-
-def _explained_variance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    var = target.var()
-    return 1 - (target - pred).var() / var if var > 0 else torch.zeros((), dtype=pred.dtype)
 
 
 class CPOLoss(LossModule):
@@ -140,11 +137,10 @@ class CPOLoss(LossModule):
         if value_type != ValueEstimators.GAE:
             raise ValueError(f"CPOLoss supports only ValueEstimators.GAE, got {value_type!r}")
         self.value_type = value_type
-        hp = {**default_value_kwargs(value_type), **hyperparams}
-        cost_hp = {**hp, "gamma": hp["gamma"] if cost_gamma is None else cost_gamma}
-        cost_hp["lmbda"] = hp["lmbda"] if cost_lmbda is None else cost_lmbda
-        self._value_estimator = GAE(value_network=self.critic_network, **hp)
-        self._cost_value_estimator = GAE(value_network=self.cost_critic_network, **cost_hp)
+        self._value_estimator = make_gae(self.critic_network, **hyperparams)
+        cost_hp = dict(hyperparams)
+        cost_hp.update({k: v for k, v in (("gamma", cost_gamma), ("lmbda", cost_lmbda)) if v is not None})
+        self._cost_value_estimator = make_gae(self.cost_critic_network, **cost_hp)
         self._forward_value_estimator_keys()
         return self
 
@@ -156,18 +152,24 @@ class CPOLoss(LossModule):
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         k = self.tensor_keys
-        common = {"done": k.done, "terminated": k.terminated, "sample_log_prob": k.sample_log_prob}
         if self._value_estimator is not None:
             self._value_estimator.set_keys(
-                advantage=k.advantage, value_target=k.value_target, value=k.value, reward=k.reward, **common
+                advantage=k.advantage,
+                value_target=k.value_target,
+                value=k.value,
+                reward=k.reward,
+                done=k.done,
+                terminated=k.terminated,
             )
         if self._cost_value_estimator is not None:
-            self._cost_value_estimator.set_keys(
-                advantage=k.cost_advantage,
-                value_target=k.cost_value_target,
-                value=k.cost_value,
-                reward=k.cost,
-                **common,
+            set_cost_gae_keys(
+                self._cost_value_estimator,
+                cost=k.cost,
+                cost_advantage=k.cost_advantage,
+                cost_value_target=k.cost_value_target,
+                cost_value=k.cost_value,
+                done=k.done,
+                terminated=k.terminated,
             )
 
     @torch.no_grad()
@@ -175,8 +177,10 @@ class CPOLoss(LossModule):
         """Write reward and cost advantages/targets in place where they are missing."""
         keys = tensordict.keys(True)
         if self.tensor_keys.advantage not in keys:
+            require_next(tensordict, self.tensor_keys.reward)
             self.value_estimator(tensordict)
         if self.tensor_keys.cost_advantage not in keys:
+            require_next(tensordict, self.tensor_keys.cost)
             self.cost_value_estimator(tensordict)
         return tensordict
 
@@ -213,23 +217,14 @@ class CPOLoss(LossModule):
             }
         )
 
-    # -- critics ----------------------------------------------------------------------------
-    def _critic_loss(
-        self, td: TensorDictBase, net: TensorDictModule, value_key: NestedKey, target_key: NestedKey
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        pred = net(td.select(*net.in_keys).copy()).get(value_key)
-        target = td.get(target_key).reshape(pred.shape)
-        loss = (pred - target).pow(2).mean()
-        if self.critic_l2:
-            loss = loss + self.critic_l2 * sum(p.pow(2).sum() for p in net.parameters())
-        return loss, _explained_variance(pred.detach(), target)
-
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
         td = self.estimate_advantages(tensordict.copy())
         sur = self.surrogates(td)
         k = self.tensor_keys
-        loss_critic, ev = self._critic_loss(td, self.critic_network, k.value, k.value_target)
-        loss_cost_critic, cost_ev = self._critic_loss(td, self.cost_critic_network, k.cost_value, k.cost_value_target)
+        loss_critic, ev = critic_mse(td, self.critic_network, k.value, k.value_target, self.critic_l2)
+        loss_cost_critic, cost_ev = critic_mse(
+            td, self.cost_critic_network, k.cost_value, k.cost_value_target, self.critic_l2
+        )
         return TensorDict(
             {
                 "surrogate_reward": sur["surrogate_reward"],

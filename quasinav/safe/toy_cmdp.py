@@ -3,7 +3,9 @@
 Action ``a in R^2`` from a state-independent Gaussian policy (init ``mu = 0, sigma = 0.5``);
 reward ``-(a0 - 2)^2 - (a1 - 1)^2``; unsafe indicator ``1{a0 > 1}``; constraint
 ``P(a0 > 1) <= delta_v``. The true violation rate and expected return are known in closed form,
-so every iteration's policy can be scored exactly. The full pipeline runs on it: ``CPOLoss`` with
+so every iteration's policy can be scored exactly. With ``horizon > 1`` each episode is
+``horizon`` independent draws (per-step rate constraint, GAE advantages over the episode), which
+checks the rate units of ``c`` on multi-step data. The full pipeline runs on it: ``CPOLoss`` with
 both GAEs (cost key ``unsafe``), ``episode_violation_stats``, a tightener, ``CPOStep`` and critic
 updates. Also provides the small networks and synthetic on-policy batches used by tests and
 ``scripts/bench_cpo.py``.
@@ -116,22 +118,29 @@ def _reward(action: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def sample_toy_batch(actor: ProbabilisticActor, n_samples: int) -> TensorDict:
-    """``n_samples`` one-step episodes of the toy CMDP (batch size ``[n_samples]``)."""
-    obs = torch.ones(n_samples, 1)
-    td = TensorDict({"observation": obs}, batch_size=[n_samples])
+def sample_toy_batch(actor: ProbabilisticActor, n_samples: int, horizon: int = 1) -> TensorDict:
+    """``n_samples // horizon`` episodes of ``horizon`` steps (batch size ``[episodes, horizon]``).
+
+    Every step is an independent draw of the one-step problem; the observation is the fraction of
+    the episode left (the actor ignores it, the critics can use it). Episodes terminate at the end.
+    """
+    if horizon < 1 or n_samples < horizon:
+        raise ValueError(f"need 1 <= horizon <= n_samples, got horizon={horizon!r}, n_samples={n_samples!r}")
+    shape = (n_samples // horizon, horizon)
+    t = torch.arange(horizon, dtype=torch.float32).expand(shape).unsqueeze(-1)
+    td = TensorDict({"observation": 1 - t / horizon}, batch_size=shape)
     with set_exploration_type(ExplorationType.RANDOM):
         actor(td)
-    ones = torch.ones(n_samples, 1, dtype=torch.bool)
+    last = (t == horizon - 1).expand(*shape, 1)
     td["next"] = TensorDict(
         {
-            "observation": obs,
+            "observation": 1 - (t + 1) / horizon,
             "reward": _reward(td["action"]),
             UNSAFE_KEY: (td["action"][..., :1] > 1).float(),
-            "done": ones,
-            "terminated": ones,
+            "done": last.clone(),
+            "terminated": last.clone(),
         },
-        batch_size=[n_samples],
+        batch_size=shape,
     )
     return td
 
@@ -167,6 +176,7 @@ def run_toy_cmdp(
     seed: int,
     iterations: int = 150,
     n_samples: int = 200,
+    horizon: int = 1,
     target_kl: float = 0.01,
     cg_damping: float = 1e-3,
     critic_steps: int = 2,
@@ -182,7 +192,7 @@ def run_toy_cmdp(
     optim = torch.optim.Adam([*critic.parameters(), *cost_critic.parameters()], lr=1e-2)
     run = ToyRun()
     for _ in range(iterations):
-        batch = loss.estimate_advantages(sample_toy_batch(actor, n_samples))
+        batch = loss.estimate_advantages(sample_toy_batch(actor, n_samples, horizon))
         tight = tightener.update(episode_violation_stats(batch, key=("next", UNSAFE_KEY)))
         info = step(loss, batch, c=tight.gap)
         for _ in range(critic_steps):

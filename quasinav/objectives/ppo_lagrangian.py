@@ -1,0 +1,154 @@
+"""PPO-Lagrangian: PPO clip on the penalised advantage ``(A_R - lam A_C) / (1 + lam)``.
+
+The multiplier ``lam`` is a controller from :mod:`quasinav.safe.lagrange` (plain dual ascent or
+PID), updated by the training loop once per batch with the constraint gap
+(``loss.multiplier.update(stats.rate_mean - limit)``); the loss only reads ``multiplier.value``.
+The reward advantage is standardised, the cost advantage only centred (as for CPO).
+
+Example:
+    >>> import torch
+    >>> from quasinav.safe import PIDLagrangeMultiplier
+    >>> from quasinav.safe.toy_cmdp import make_actor, make_critic
+    >>> loss = PPOLagrangianLoss(make_actor(3, 2, hidden=(8,)), make_critic(3), make_critic(3, "cost_value"),
+    ...                          multiplier=PIDLagrangeMultiplier())
+    >>> loss.set_keys(cost="unsafe")
+    >>> "loss_cost_critic" in loss.out_keys
+    True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
+from tensordict.utils import NestedKey
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.utils import ValueEstimators
+from torchrl.objectives.value import GAE
+
+from quasinav.safe.critics import critic_mse, make_gae, require_next, set_cost_gae_keys
+from quasinav.safe.lagrange import LagrangeMultiplier, PIDLagrangeMultiplier
+
+__all__ = ["PPOLagrangianLoss"]
+
+
+class PPOLagrangianLoss(ClipPPOLoss):
+    """``ClipPPOLoss`` on the Lagrangian advantage, plus a cost critic.
+
+    Args:
+        actor_network, critic_network: as for ``ClipPPOLoss``.
+        cost_critic_network: cost critic writing ``cost_value``.
+        multiplier: a ``LagrangeMultiplier`` or ``PIDLagrangeMultiplier``.
+        normalize_advantage: standardise the reward advantage before combining.
+        **ppo_kwargs: forwarded to ``ClipPPOLoss`` (``clip_epsilon``, ``entropy_coeff``, ...); its
+            own advantage normalisation is off, the combination is normalised here.
+
+    Extra outputs: ``loss_cost_critic``, ``cost_explained_variance``, ``lagrange_multiplier``.
+    """
+
+    @dataclass
+    class _AcceptedKeys(ClipPPOLoss._AcceptedKeys):
+        cost_advantage: NestedKey = "cost_advantage"
+        cost_value_target: NestedKey = "cost_value_target"
+        cost_value: NestedKey = "cost_value"
+        cost: NestedKey = "cost"
+
+    default_keys = _AcceptedKeys
+    cost_critic_network: TensorDictModule
+
+    def __init__(
+        self,
+        actor_network,
+        critic_network: TensorDictModule,
+        cost_critic_network: TensorDictModule,
+        *,
+        multiplier: LagrangeMultiplier | PIDLagrangeMultiplier,
+        normalize_advantage: bool = True,
+        **ppo_kwargs,
+    ):
+        self._cost_value_estimator: GAE | None = None
+        super().__init__(actor_network, critic_network, normalize_advantage=False, **ppo_kwargs)
+        self.cost_critic_network = cost_critic_network
+        self.multiplier = multiplier
+        self.normalize_reward_advantage = normalize_advantage
+
+    @property
+    def out_keys(self):
+        return [*super().out_keys, "loss_cost_critic", "cost_explained_variance", "lagrange_multiplier"]
+
+    @out_keys.setter
+    def out_keys(self, values):
+        self._out_keys = values
+
+    def make_value_estimator(
+        self,
+        value_type: ValueEstimators = None,
+        *,
+        cost_gamma: float | None = None,
+        cost_lmbda: float | None = None,
+        **hyperparams,
+    ) -> PPOLagrangianLoss:
+        """Reward and cost GAEs; only GAE is supported. ``cost_*`` default to the reward values."""
+        value_type = ValueEstimators.GAE if value_type is None else value_type
+        if value_type != ValueEstimators.GAE:
+            raise ValueError(f"PPOLagrangianLoss supports only ValueEstimators.GAE, got {value_type!r}")
+        super().make_value_estimator(value_type, **hyperparams)
+        cost_hp = dict(hyperparams)
+        cost_hp.update({k: v for k, v in (("gamma", cost_gamma), ("lmbda", cost_lmbda)) if v is not None})
+        self._cost_value_estimator = make_gae(self.cost_critic_network, **cost_hp)
+        self._forward_value_estimator_keys()
+        return self
+
+    @property
+    def cost_value_estimator(self) -> GAE:
+        if self._cost_value_estimator is None:
+            self.make_value_estimator()
+        return self._cost_value_estimator
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        super()._forward_value_estimator_keys(**kwargs)
+        if self._cost_value_estimator is not None:
+            k = self.tensor_keys
+            set_cost_gae_keys(
+                self._cost_value_estimator,
+                cost=k.cost,
+                cost_advantage=k.cost_advantage,
+                cost_value_target=k.cost_value_target,
+                cost_value=k.cost_value,
+                done=k.done,
+                terminated=k.terminated,
+            )
+
+    @torch.no_grad()
+    def estimate_advantages(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Write reward and cost advantages/targets in place where they are missing."""
+        keys = tensordict.keys(True)
+        if self.tensor_keys.advantage not in keys:
+            require_next(tensordict, self.tensor_keys.reward)
+            self.value_estimator(
+                tensordict,
+                params=self._cached_critic_network_params_detached,
+                target_params=self.target_critic_network_params,
+            )
+        if self.tensor_keys.cost_advantage not in keys:
+            require_next(tensordict, self.tensor_keys.cost)
+            self.cost_value_estimator(tensordict)
+        return tensordict
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        k = self.tensor_keys
+        td = self.estimate_advantages(tensordict.copy())
+        adv = td.get(k.advantage)
+        if self.normalize_reward_advantage and adv.numel() > 1:
+            adv = (adv - adv.mean()) / adv.std().clamp_min(1e-8)
+        cost_adv = td.get(k.cost_advantage)
+        lam = float(self.multiplier.value)
+        td.set(k.advantage, (adv - lam * (cost_adv - cost_adv.mean())) / (1 + lam))
+        out = super().forward(td)
+        loss_cost_critic, cost_ev = critic_mse(td, self.cost_critic_network, k.cost_value, k.cost_value_target)
+        out.set("loss_cost_critic", loss_cost_critic)
+        out.set("cost_explained_variance", cost_ev)
+        out.set("lagrange_multiplier", torch.tensor(lam))
+        return out
