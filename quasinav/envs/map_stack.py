@@ -39,6 +39,8 @@ class MapStack:
             t = sc.terrain
             if sc.name != scenarios[0].name:
                 raise ValueError(f"all scenarios must share one kind, got {sc.name!r} and {scenarios[0].name!r}")
+            if (sc.cost_config, sc.safety) != (scenarios[0].cost_config, scenarios[0].safety):
+                raise ValueError(f"all scenarios must share cost and safety configs; seed {sc.seed} differs")
             if (t.shape, t.resolution, t.origin) != (first.shape, first.resolution, first.origin):
                 raise ValueError(
                     f"all maps must share shape, resolution and origin, got {t.shape}, {t.resolution}, {t.origin} "
@@ -69,22 +71,31 @@ class MapStack:
         """Exact ground height at world points ``xy[..., 2]``; ``map_ids`` has ``xy``'s leading shape."""
         return height_at_torch(self.heights, xy[..., 0], xy[..., 1], self.resolution, self.origin, map_ids)
 
-    def cell(self, name: str, xy: torch.Tensor, map_ids: torch.Tensor) -> torch.Tensor:
-        """Nearest-sample value of per-cell field ``name`` (see ``fields``) at world points, clipped to the map."""
+    def index(self, xy: torch.Tensor, map_ids: torch.Tensor) -> torch.Tensor:
+        """Flat index into the stacked per-cell fields of the nearest samples of world points (clipped to the map)."""
         nx, ny = self.shape
         i = torch.round((xy[..., 0] - self.origin[0]) / self.resolution).long().clamp(0, nx - 1)
         j = torch.round((xy[..., 1] - self.origin[1]) / self.resolution).long().clamp(0, ny - 1)
-        return self.fields[name].reshape(-1)[map_ids.long() * (nx * ny) + i * ny + j]
+        return map_ids.long() * (nx * ny) + i * ny + j
 
-    def effective_crr(self, xy: torch.Tensor, heading: torch.Tensor, map_ids: torch.Tensor) -> torch.Tensor:
+    def cell(self, name: str, xy: torch.Tensor, map_ids: torch.Tensor, index: torch.Tensor | None = None):
+        """Nearest-sample value of per-cell field ``name`` (see ``fields``) at world points, clipped to the map.
+
+        Pass ``index`` (from :meth:`index`) to reuse one lookup for several fields.
+        """
+        return self.fields[name].reshape(-1)[self.index(xy, map_ids) if index is None else index]
+
+    def effective_crr(self, xy: torch.Tensor, heading: torch.Tensor, map_ids: torch.Tensor,
+                      index: torch.Tensor | None = None) -> torch.Tensor:
         """Torch twin of :meth:`Scenario.effective_crr`: Crr(s), times f_direction on grained maps."""
-        crr = self.cell("rolling_resistance", xy, map_ids)
+        index = self.index(xy, map_ids) if index is None else index
+        crr = self.cell("rolling_resistance", xy, map_ids, index)
         if not self.has_grain:
             return crr
-        return crr * self.scenarios[0].costs.direction_factor(heading, self.cell("grain", xy, map_ids))
+        return crr * self.scenarios[0].costs.direction_factor(heading, self.cell("grain", xy, map_ids, index))
 
     def inside(self, xy: torch.Tensor, margin: float) -> torch.Tensor:
-        """Whether world points lie at least ``margin`` m inside the sample grid (torch :meth:`TerrainMap.in_bounds`)."""
+        """Whether world points lie ``margin`` m or more inside the sample grid (torch ``TerrainMap.in_bounds``)."""
         x_min, x_max, y_min, y_max = self.extent
         x, y = xy[..., 0], xy[..., 1]
         return (x >= x_min + margin) & (x <= x_max - margin) & (y >= y_min + margin) & (y <= y_max - margin)

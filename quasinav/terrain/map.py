@@ -58,7 +58,7 @@ def height_at_torch(
         map_index = torch.zeros_like(x, dtype=torch.long)
     u = ((x - origin[0]) / resolution).clamp(0, nx - 1 - 1e-6)
     v = ((y - origin[1]) / resolution).clamp(0, ny - 1 - 1e-6)
-    i, j = u.floor().long(), v.floor().long()
+    i, j = u.floor().long().clamp(max=nx - 2), v.floor().long().clamp(max=ny - 2)  # float32 u can round to nx - 1
     fu, fv = u - i, v - j
     flat = heights.reshape(-1)
     base = map_index.long() * (nx * ny) + i * ny + j
