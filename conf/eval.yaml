@@ -4,7 +4,6 @@ defaults:
   - _self_
 
 run_dir: ???
-checkpoint: final
 
 hydra:
   job:

@@ -12,6 +12,7 @@ defaults:
   - optional experiment: null
 
 seed: 0
+threads: 1
 iterations: 50
 checkpoint_every: 5
 resume: null

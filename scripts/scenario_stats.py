@@ -1,4 +1,4 @@
-"""Per scenario: median straight/oracle energy ratio over seeds and oracle planning time on the 128x128 map.
+"""Per scenario: median straight/oracle energy ratio over seeds, and oracle planning time (default and 128x128 maps).
 
     python scripts/scenario_stats.py --seeds 20
 
@@ -32,27 +32,32 @@ def main() -> None:
         f" {platform.system()}, Python {platform.python_version()}; seeds 0..{args.seeds - 1} (default start/goal).",
         "Ratio = analytic energy of the straight start-goal route / energy of the grid-optimal (16-connected) route.",
         "",
-        "| scenario | median ratio | min | max | median graph build (s) | median Dijkstra + path (s) |",
-        "|---|---|---|---|---|---|",
+        "Times: median over seeds of building the directed 16-connected graph and of Dijkstra + path extraction,",
+        "on the default map and on a 128 x 128 map (`size=128`).",
+        "",
+        "| scenario | median ratio | min | max | default map: build (s) | default: plan (s) | 128x128: build (s) | 128x128: plan (s) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     worst = np.inf
     for name in SCENARIO_NAMES:
-        ratios, build_s, plan_s = [], [], []
+        ratios, times = [], {"default": ([], []), "128": ([], [])}
         for seed in tqdm(range(args.seeds), desc=name, leave=False, disable=None):
-            sc = make_scenario(name, seed)
-            t0 = time.perf_counter()
-            graph = build_cost_graph(sc)
-            t1 = time.perf_counter()
-            plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc, graph=graph)
-            t2 = time.perf_counter()
-            ratios.append(straight_line_cost(sc.terrain, sc.start, sc.goal, sc) / plan.energy)
-            build_s.append(t1 - t0)
-            plan_s.append(t2 - t1)
+            for size, (build_s, plan_s) in (("default", times["default"]), ("128", times["128"])):
+                sc = make_scenario(name, seed) if size == "default" else make_scenario(name, seed, size=128)
+                t0 = time.perf_counter()
+                graph = build_cost_graph(sc)
+                t1 = time.perf_counter()
+                plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc, graph=graph)
+                t2 = time.perf_counter()
+                build_s.append(t1 - t0)
+                plan_s.append(t2 - t1)
+                if size == "default":
+                    ratios.append(straight_line_cost(sc.terrain, sc.start, sc.goal, sc) / plan.energy)
         med = float(np.median(ratios))
         if name != "undulating":
             worst = min(worst, med)
-        lines.append(f"| {name} | {med:.3f} | {min(ratios):.3f} | {max(ratios):.3f} | {np.median(build_s):.3f}"
-                     f" | {np.median(plan_s):.3f} |")
+        cells = " | ".join(f"{np.median(t):.3f}" for pair in times.values() for t in pair)
+        lines.append(f"| {name} | {med:.3f} | {min(ratios):.3f} | {max(ratios):.3f} | {cells} |")
     text = "\n".join(lines) + "\n"
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)

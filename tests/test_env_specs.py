@@ -33,7 +33,7 @@ def play(env, actions):
 
 @pytest.fixture(scope="module")
 def small_scenario():
-    return make_scenario("hill", seed=0, size=64, start_goal_offset=4.0)
+    return make_scenario("hill", seed=0, size=64, start_goal_offset=5.0, hill_height=1.0, hill_sigma=2.0)
 
 
 @pytest.mark.parametrize("name", ["undulating", "hill", "directional"])
@@ -71,7 +71,7 @@ def test_cost_is_the_scenario_cost_of_the_realised_motion(small_scenario):
         crr=terrain.sample(terrain.rolling_resistance, *mid.T), v_soil=terrain.sample(terrain.nominal_speed, *mid.T),
     )
     expected = small_scenario.costs.cost("hill", t)
-    np.testing.assert_allclose(td["next", "cost"][0, :, 0].numpy(), expected, rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(td["next", "cost"][0, :, 0].numpy(), expected, rtol=1e-4, atol=1e-5)  # float32 maps
 
 
 def test_pure_paper_reward_when_goal_terms_are_off(small_scenario):

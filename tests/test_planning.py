@@ -140,7 +140,7 @@ def test_oracle_errors_are_clear():
         build_cost_graph(sc, connectivity=6)
     open_field = make_scenario("undulating", seed=0, n_rocks=0)
     t = open_field.terrain
-    wall = [[0.0, y, 0.4] for y in np.arange(-16.0, 16.5, 0.5)]
+    wall = [[0.0, y, 0.4] for y in np.arange(-21.0, 21.5, 0.5)]
     walled = dataclasses.replace(open_field, terrain=TerrainMap(t.heights, t.classes, t.resolution, obstacles=wall))
     with pytest.raises(NoPathError):
         oracle_plan(walled.terrain, walled.start, walled.goal, walled)

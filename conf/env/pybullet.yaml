@@ -5,5 +5,3 @@ max_steps: 600
 physics_hz: 120
 control_hz: 10
 device: cpu
-workers: 0
-mp_start_method: null

@@ -6,3 +6,7 @@ hidden: 128
 lr: 1.0e-3
 updates_per_iter: 20
 batch_size: 256
+buffer_size: 50000
+offset: 30.0
+epsilon: 0.05
+margin: 1.0

@@ -1,5 +1,5 @@
 kind: integral
-z: 1.645
+alpha: 0.05
 eta: 0.5
-m_max: 0.05
+m_max: null
 fixed_margin: 0.01

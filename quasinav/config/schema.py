@@ -103,8 +103,6 @@ class EnvConfig:
     physics_hz: int = 120
     control_hz: int = 10
     device: str = "cpu"
-    workers: int = 0  # >0: PyBullet clients in that many worker processes (ParallelEnv)
-    mp_start_method: Optional[str] = None  # "fork" for joblib sweeps with workers > 0
 
     def __post_init__(self):
         _positive("env.num_envs", self.num_envs)
@@ -112,7 +110,6 @@ class EnvConfig:
         _positive("env.control_hz", self.control_hz)
         if self.physics_hz % self.control_hz:
             raise ValueError(f"env.physics_hz ({self.physics_hz}) must be a multiple of env.control_hz ({self.control_hz})")
-        _non_negative("env.workers", self.workers)
 
 
 @dataclass
@@ -120,15 +117,16 @@ class TighteningConfig:
     """Adaptive constraint tightening d_k = delta - m_k (quasinav.safe tighteners)."""
 
     kind: TighteningKind = TighteningKind.pi
-    z: float = 1.645  # one-sided 95% upper confidence
-    eta: float = 0.5  # integral gain
-    m_max: float = 0.05  # margin cap (violation-rate units)
-    fixed_margin: float = 0.01  # the "fixed" variant's constant margin
+    alpha: float = 0.05  # UCB level: margin term t_{n-1, 1-alpha} * s / sqrt(n)
+    eta: float = 0.5  # integral gain (rate units per update)
+    m_max: Optional[float] = None  # margin cap, < algo.cost_limit; None: half the cost limit
+    fixed_margin: float = 0.01  # the "fixed" variant's constant margin, < algo.cost_limit
 
     def __post_init__(self):
-        _non_negative("tightening.z", self.z)
+        _open_unit("tightening.alpha", self.alpha)
         _non_negative("tightening.eta", self.eta)
-        _non_negative("tightening.m_max", self.m_max)
+        if self.m_max is not None:
+            _non_negative("tightening.m_max", self.m_max)
         _non_negative("tightening.fixed_margin", self.fixed_margin)
 
 
@@ -144,9 +142,14 @@ class QuasimetricConfig:
     lr: float = 1e-3
     updates_per_iter: int = 20
     batch_size: int = 256
+    buffer_size: int = 50_000  # transitions kept for the online quasimetric loss
+    offset: float = 30.0  # cost-loss softplus offset, above most cost-to-go values (cost units)
+    epsilon: float = 0.05  # cost-loss tolerance of d(s, s') <= c
+    margin: float = 1.0  # contrastive-loss hinge margin
 
     def __post_init__(self):
-        for key in ("dim", "components", "hidden", "updates_per_iter", "batch_size"):
+        for key in ("dim", "components", "hidden", "updates_per_iter", "batch_size", "buffer_size", "offset",
+                    "epsilon", "margin"):
             _positive(f"quasimetric.{key}", getattr(self, key))
         _positive("quasimetric.lr", self.lr)
         if self.dim % self.components:
@@ -165,6 +168,7 @@ class AlgoConfig:
     hidden: int = 128
     critic_lr: float = 1e-3
     critic_epochs: int = 10
+    minibatch_size: int = 512
     actor_lr: float = 3e-4  # first-order methods
     ppo_epochs: int = 10
     clip_epsilon: float = 0.2
@@ -179,12 +183,8 @@ class AlgoConfig:
             raise ValueError(f"algo.gae_lambda must lie in [0, 1], got {self.gae_lambda}")
         _open_unit("algo.cost_limit", self.cost_limit)
         for key in ("target_kl", "critic_lr", "actor_lr", "clip_epsilon", "lagrangian_lr", "hidden",
-                    "critic_epochs", "ppo_epochs"):
+                    "critic_epochs", "ppo_epochs", "minibatch_size"):
             _positive(f"algo.{key}", getattr(self, key))
-
-    @property
-    def uses_quasimetric(self) -> bool:
-        return self.use_embedding or self.quasimetric_baseline or self.shaping
 
 
 @dataclass
@@ -223,6 +223,7 @@ class TrainConfig:
     """Primary config of ``quasinav-train``."""
 
     seed: int = 0
+    threads: int = 1  # torch intra-op threads (more thrash on shared cores; raise on a big machine)
     iterations: int = 50
     checkpoint_every: int = 5
     resume: Optional[str] = None  # a run directory to continue
@@ -238,6 +239,12 @@ class TrainConfig:
 
     def __post_init__(self):
         _non_negative("seed", self.seed)
+        _positive("threads", self.threads)
+        limit = self.algo.cost_limit
+        if self.tightening.m_max is not None and not self.tightening.m_max < limit:
+            raise ValueError(f"tightening.m_max ({self.tightening.m_max}) must be < algo.cost_limit ({limit})")
+        if not self.tightening.fixed_margin < limit:
+            raise ValueError(f"tightening.fixed_margin ({self.tightening.fixed_margin}) must be < algo.cost_limit ({limit})")
         _positive("iterations", self.iterations)
         _positive("checkpoint_every", self.checkpoint_every)
 
@@ -247,7 +254,6 @@ class EvalRunConfig:
     """Primary config of ``quasinav-eval``: a trained run directory and the evaluation settings."""
 
     run_dir: str = "???"
-    checkpoint: str = "final"  # "final", "latest" or a file name inside the run's checkpoints/
     eval: EvalConfig = field(default_factory=EvalConfig)
 
 

@@ -11,11 +11,12 @@
   scaled by ``f_direction = 1 + kappa * max(0, -cos(heading - grain))``, so A->B and B->A differ and the
   cheap route from start to goal leaves the band first, while the way back runs straight down it.
 
-Every scenario is 128 x 128 cells at 0.25 m (31.75 m square) by default, start and goal about 24 m apart.
+Every scenario is 160 x 160 cells at 0.25 m (39.75 m square) by default, start and goal about 24 m apart.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, fields
 
@@ -35,7 +36,7 @@ SCENARIO_NAMES = SCENARIO_KINDS
 class ScenarioParams:
     """Generator constants; ``make_scenario(name, seed, **overrides)`` overrides them by name."""
 
-    size: int = 128  # cells per side
+    size: int = 160  # cells per side (39.75 m at 0.25 m: starts sit about 6 m inside the failure margin)
     resolution: float = 0.25  # m
     margin: float = 2.0  # m kept free between robot and map border
     goal_radius: float = 1.0  # m
@@ -48,7 +49,7 @@ class ScenarioParams:
     # hill
     hill_height: float = 5.0  # m, sampled in [0.9, 1.1] x this
     hill_sigma: float = 6.0  # m
-    tilt: float = 0.04  # rise per metre along x (start low, goal high)
+    tilt: float = 0.06  # rise per metre along x (start low, goal high)
     # directional
     band_half_width: float = 4.0  # m
     band_softness: float = 0.75  # m, width of the grain transition
@@ -218,4 +219,17 @@ def make_scenario(name: str, seed: int = 0, **overrides) -> Scenario:
     heights, classes, obstacles, start, goal, grain = _GENERATORS[name](rng, params)
     terrain = TerrainMap(heights - heights.min(), classes, params.resolution, obstacles=obstacles)
     cost_config = ScenarioCostConfig(kappa_direction=params.kappa_direction)
-    return Scenario(name, seed, terrain, start, goal, params, grain, cost_config)
+    scenario = Scenario(name, seed, terrain, start, goal, params, grain, cost_config)
+    free = scenario.free_mask
+    return dataclasses.replace(scenario, start=_nearest_free(terrain, free, start), goal=_nearest_free(terrain, free, goal))
+
+
+def _nearest_free(terrain: TerrainMap, free: np.ndarray, point) -> tuple[float, float]:
+    """``point`` if its cell is free, else the centre of the nearest free cell (a rare noise-made steep cell)."""
+    i, j = terrain.cell_of(*point)
+    if free[i, j]:
+        return float(point[0]), float(point[1])
+    cells = np.argwhere(free)
+    k = np.argmin((cells[:, 0] - i) ** 2 + (cells[:, 1] - j) ** 2)
+    x, y = terrain.xy_of(*cells[k])
+    return float(x), float(y)

@@ -1,0 +1,25 @@
+"""Build the agent's env: a backend (PyBullet or twin) with the feature and input transforms."""
+
+from __future__ import annotations
+
+from torchrl.envs import Compose, TransformedEnv
+
+from quasinav.agent.inputs import PolicyObservation, QuasimetricInputs
+from quasinav.envs import HuskyTerrainEnv
+from quasinav.envs.twin import TwinTerrainEnv
+from quasinav.transforms import TerrainFeatures
+
+__all__ = ["make_env", "BACKENDS"]
+
+BACKENDS = {"pybullet": HuskyTerrainEnv, "twin": TwinTerrainEnv}
+
+
+def make_env(backend: str, scenarios, num_envs: int, seed: int, *, max_steps: int, device: str = "cpu",
+             **settings) -> TransformedEnv:
+    """``backend`` env over ``scenarios`` (a Scenario or a list) with f(s), ``observation`` and ``qm_state/qm_goal``."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; expected one of {sorted(BACKENDS)}")
+    kwargs = dict(device=device) if backend == "twin" else {}
+    base = BACKENDS[backend](scenarios, num_envs, seed, max_steps=max_steps, **kwargs, **settings)
+    features = TerrainFeatures(base.patch_resolution)
+    return TransformedEnv(base, Compose(features, PolicyObservation(), QuasimetricInputs()))

@@ -1,0 +1,171 @@
+"""The training loop: ``run(cfg, out_dir)`` (no Hydra inside; ``quasinav-train`` is a thin wrapper).
+
+Each iteration: reseed (torch and the env's episode draws) from (seed, iteration), collect one whole
+episode per env, update the learner, log, and checkpoint every ``checkpoint_every`` iterations and at the
+end. Because nothing but the learner's state carries over between iterations, ``resume=<run dir>``
+continues a run bit for bit. SIGTERM/SIGINT (cluster preemption, Ctrl-C) finish the current iteration,
+write a checkpoint and return cleanly.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from tqdm import tqdm
+
+from quasinav.agent import Learner, collect_episodes, make_env
+from quasinav.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
+from quasinav.evaluate import env_settings, evaluate_policy
+from quasinav.run_logger import RunLogger
+from quasinav.terrain import make_scenario
+
+__all__ = ["run", "iteration_seed", "build", "evaluate_learner", "RESUME_INSENSITIVE"]
+
+log = logging.getLogger(__name__)
+
+# config keys that may differ between a run and its resumption
+RESUME_INSENSITIVE = ("resume", "iterations", "checkpoint_every", "logger", "eval", "threads")
+
+
+def iteration_seed(seed: int, iteration: int) -> int:
+    """A 31-bit seed for one iteration of one run."""
+    return int(np.random.SeedSequence([seed, iteration]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def _name(value) -> str:
+    return value.name if hasattr(value, "name") else str(value)
+
+
+def build(cfg):
+    """The training env (over the training maps) and the learner."""
+    scenarios = [make_scenario(_name(cfg.scenario.name), k, **dict(cfg.scenario.params))
+                 for k in range(cfg.scenario.train_maps)]
+    backend = _name(cfg.env.backend)
+    env = make_env(backend, scenarios, cfg.env.num_envs, cfg.seed, max_steps=cfg.env.max_steps,
+                   device=cfg.env.device, random_start_goal=True, **env_settings(cfg.env, backend))
+    space = env.action_spec.space
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    learner = Learner(cfg, obs_dim, space.low[0].cpu(), space.high[0].cpu())
+    return env, learner
+
+
+def evaluate_learner(cfg, learner, out_dir, frames: int) -> dict:
+    """Held-out evaluation of the learner's policy (and its quasimetric, if any)."""
+    return evaluate_policy(cfg, lambda scenario: learner.policy, out_dir, frames=frames,
+                           quasimetric=learner.quasimetric)
+
+
+def _episode_metrics(batch, mask) -> dict[str, float]:
+    last = mask.sum(1) - 1
+    rows = torch.arange(mask.shape[0])
+    nxt = batch["next"]
+    reward_key = "env_reward" if "env_reward" in nxt.keys() else "reward"
+    m = mask.float()
+    per_env = lambda key: (nxt[key].squeeze(-1) * m).sum(1)  # noqa: E731
+    return {
+        "train/episode_return": float(per_env(reward_key).mean()),
+        "train/success_rate": float(nxt["success"].squeeze(-1)[rows, last].float().mean()),
+        "train/violation_rate": float(per_env("unsafe").sum() / m.sum()),
+        "train/episode_energy_J": float(per_env("energy").mean()),
+        "train/episode_cost": float(per_env("cost").mean()),
+        "train/episode_length": float(m.sum(1).mean()),
+    }
+
+
+def _fingerprint(cfg) -> str:
+    plain = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+    return config_fingerprint({k: v for k, v in plain.items() if k not in RESUME_INSENSITIVE})
+
+
+class _StopFlag:
+    """Turns SIGTERM/SIGINT into a flag checked between iterations."""
+
+    def __init__(self):
+        self.signal = None
+        self._previous = {}
+
+    def __enter__(self):
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.signal = signal.Signals(signum).name
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
+
+
+def run(cfg, out_dir) -> dict:
+    """Train (or resume) one run in ``out_dir``; returns ``{"status", "iterations", "frames", "eval"}``."""
+    out_dir = Path(out_dir)
+    ckpt_dir = out_dir / "checkpoints"
+    fingerprint = _fingerprint(cfg)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)  # network initialisation
+    env, learner = build(cfg)
+    start, frames = 0, 0
+    if cfg.resume:
+        state = load_checkpoint(Path(cfg.resume) / "checkpoints" / "latest.pt", fingerprint=fingerprint)
+        learner.load_state_dict(state["learner"])
+        start, frames = state["meta"]["iteration"], state["frames"]
+        log.info("resumed %s at iteration %d (%d frames)", cfg.resume, start, frames)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    OmegaConf.save(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True), out_dir / "config.yaml")
+
+    def checkpoint(iteration: int) -> None:
+        state = dict(learner=learner.state_dict(), frames=frames, torch_rng=torch.get_rng_state())
+        path = save_checkpoint(ckpt_dir / "latest.pt", state, fingerprint=fingerprint, iteration=iteration)
+        log.info("checkpoint %s (iteration %d)", path, iteration)
+
+    status, result = "completed", {}
+    with RunLogger(cfg, out_dir, resume=bool(cfg.resume)) as logger, _StopFlag() as stop:
+        bar = tqdm(total=cfg.iterations, initial=start, desc="train", unit="it", disable=None)
+        iteration = start
+        for iteration in range(start + 1, cfg.iterations + 1):
+            seed = iteration_seed(cfg.seed, iteration)
+            torch.manual_seed(seed)
+            env.set_seed(seed)
+            t0 = time.perf_counter()
+            batch, mask = collect_episodes(env, learner.policy, cfg.env.max_steps)
+            t1 = time.perf_counter()
+            metrics = learner.update(batch, mask)
+            t2 = time.perf_counter()
+            n = int(mask.sum())
+            frames += n
+            metrics.update(_episode_metrics(batch, mask))
+            metrics.update({"time/collect_s": t1 - t0, "time/update_s": t2 - t1, "time/frames_per_s": n / (t2 - t0),
+                            "train/iteration": iteration})
+            logger.log(metrics, step=frames)
+            bar.update(1)
+            bar.set_postfix(success=f"{metrics['train/success_rate']:.2f}",
+                            viol=f"{metrics['train/violation_rate']:.3f}", fps=f"{n / (t2 - t0):.0f}")
+            if cfg.eval.every and iteration % cfg.eval.every == 0 and iteration < cfg.iterations:
+                record = evaluate_learner(cfg, learner, out_dir / f"eval_it{iteration}", frames)
+                logger.log({f"eval/{k}": v for k, v in record["metrics"].items()}, step=frames)
+            if iteration % cfg.checkpoint_every == 0 or iteration == cfg.iterations:
+                checkpoint(iteration)
+            if stop.signal:
+                if iteration % cfg.checkpoint_every:
+                    checkpoint(iteration)
+                status = f"stopped by {stop.signal}"
+                log.warning("%s after iteration %d: checkpoint written, exiting", stop.signal, iteration)
+                break
+        bar.close()
+        env.close()
+        if status == "completed":
+            record = evaluate_learner(cfg, learner, out_dir, frames)
+            logger.log({f"eval/{k}": v for k, v in record["metrics"].items()}, step=frames)
+            logger.log_image("eval/trajectory", record["figure"], step=frames)
+            rows = [[k, v] for k, v in record["metrics"].items()]
+            logger.log_table("eval/summary", ["metric", "value"], rows, step=frames)
+            result = record
+    return dict(status=status, iterations=iteration, frames=frames, eval=result)

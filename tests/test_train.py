@@ -1,0 +1,135 @@
+"""Training pipeline: smoke runs per algorithm, resume equivalence, preemption, corrupt checkpoints, eval."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDictBase
+
+from quasinav.checkpoint import CheckpointError
+from quasinav.config.compose import compose_config
+from quasinav.envs.controllers import OraclePursuitPolicy
+from quasinav.evaluate import evaluate_policy, held_out_episodes
+from quasinav.planning import oracle_plan
+from quasinav.run_logger import read_metrics
+from quasinav.train import build, run
+
+SMOKE = ["experiment=smoke", "logger=csv"]
+
+
+@pytest.mark.parametrize("algo", ["quasinav", "cpo", "ppo_lag", "ppo"])
+def test_smoke_training_of_each_algorithm(algo, tmp_path):
+    cfg = compose_config("train", [*SMOKE, f"algo={algo}"])
+    out = run(cfg, tmp_path)
+    assert out["status"] == "completed" and out["iterations"] == 2 and out["frames"] > 0
+    metrics = read_metrics(tmp_path / "metrics.csv")
+    assert len(metrics["train/episode_return"]) == 2
+    assert ("cpo/case" in metrics) == (algo in ("quasinav", "cpo"))
+    assert ("quasimetric/loss_push" in metrics) == (algo == "quasinav")
+    assert (tmp_path / "eval.json").exists() and (tmp_path / "checkpoints" / "latest.pt").exists()
+    assert set(out["eval"]["metrics"]) >= {"success_rate", "energy_per_straight_m", "violation_rate"}
+
+
+def test_contrastive_embedding_loss_and_other_heads_train(tmp_path):
+    for k, extra in enumerate([["quasimetric.loss=contrastive", "quasimetric=asym_norm"], ["quasimetric=sum"]]):
+        out = run(compose_config("train", [*SMOKE, "iterations=1", *extra]), tmp_path / str(k))
+        assert out["status"] == "completed"
+
+
+def _learner_state(run_dir):
+    return torch.load(Path(run_dir) / "checkpoints" / "latest.pt", weights_only=False)["learner"]
+
+
+def _assert_same(a, b, path=""):
+    if isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), path
+    elif isinstance(a, TensorDictBase):
+        assert a.shape == b.shape and bool((a == b).all()), path
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _assert_same(a[k], b[k], f"{path}/{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same(x, y, f"{path}[{i}]")
+    else:
+        assert a == b, path
+
+
+def test_resume_is_bitwise_equivalent(tmp_path):
+    base = [*SMOKE, "checkpoint_every=2", "eval.episodes=1"]
+    run(compose_config("train", [*base, "iterations=4"]), tmp_path / "straight")
+    run(compose_config("train", [*base, "iterations=2"]), tmp_path / "split")
+    run(compose_config("train", [*base, "iterations=4", f"resume={tmp_path / 'split'}"]), tmp_path / "split")
+    _assert_same(_learner_state(tmp_path / "straight"), _learner_state(tmp_path / "split"))
+    straight = read_metrics(tmp_path / "straight" / "metrics.csv")["train/episode_return"]
+    split = read_metrics(tmp_path / "split" / "metrics.csv")["train/episode_return"]
+    assert straight == split
+
+
+def test_resume_refuses_corrupt_or_mismatched_checkpoints(tmp_path):
+    run(compose_config("train", [*SMOKE, "iterations=1", "eval.episodes=1"]), tmp_path)
+    with pytest.raises(CheckpointError, match="another configuration"):
+        run(compose_config("train", [*SMOKE, "iterations=2", "algo.hidden=64", f"resume={tmp_path}"]), tmp_path)
+    ckpt = tmp_path / "checkpoints" / "latest.pt"
+    ckpt.write_bytes(ckpt.read_bytes()[:1000])
+    with pytest.raises(CheckpointError, match="corrupt or truncated"):
+        run(compose_config("train", [*SMOKE, "iterations=2", f"resume={tmp_path}"]), tmp_path)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        run(compose_config("train", [*SMOKE, f"resume={tmp_path / 'nowhere'}"]), tmp_path / "x")
+
+
+@pytest.mark.slow
+def test_sigterm_writes_a_checkpoint_and_exits_cleanly(tmp_path):
+    env = dict(os.environ, WANDB_MODE="disabled")
+    cmd = [sys.executable, "-m", "quasinav.cli.train", *SMOKE, "iterations=500", "checkpoint_every=1000",
+           f"hydra.run.dir={tmp_path}"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 240
+    while not (tmp_path / "metrics.csv").exists() or len((tmp_path / "metrics.csv").read_text().splitlines()) < 3:
+        assert time.time() < deadline and proc.poll() is None, proc.stdout.read() if proc.poll() is not None else ""
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    output, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, output
+    assert "SIGTERM after iteration" in output
+    state = torch.load(tmp_path / "checkpoints" / "latest.pt", weights_only=False)
+    assert 1 <= state["meta"]["iteration"] < 500
+    assert not (tmp_path / "eval.json").exists()
+
+
+def test_eval_of_the_scripted_oracle_follower_gives_ratio_near_one(tmp_path):
+    cfg = compose_config("train", ["eval.episodes=3", "eval.backend=twin", "scenario=undulating"])
+
+    def follow(sc):
+        return OraclePursuitPolicy([oracle_plan(sc.terrain, sc.start, sc.goal, sc).waypoints])
+
+    record = evaluate_policy(cfg, follow, tmp_path)
+    m = record["metrics"]
+    assert m["success_rate"] == 1.0 and m["violation_rate"] < 0.01
+    assert 0.85 < m["oracle_energy_ratio"] < 1.2
+    assert m["route_agreement"] > 0.9
+    assert (tmp_path / "eval.json").exists() and (tmp_path / "eval_trajectory.png").stat().st_size > 10_000
+
+
+def test_held_out_episodes_are_fixed_and_disjoint_from_training_maps():
+    cfg = compose_config("train", ["eval.episodes=3"])
+    a, b = held_out_episodes(cfg), held_out_episodes(cfg)
+    assert [e.start for e in a] == [e.start for e in b] and [e.seed for e in a] == [1000, 1001, 1002]
+    assert min(e.seed for e in a) >= cfg.scenario.train_maps
+
+
+def test_build_uses_training_maps_and_policy_acts_within_bounds():
+    cfg = compose_config("train", [*SMOKE])
+    env, learner = build(cfg)
+    td = learner.policy(env.reset())
+    low, high = env.action_spec.space.low, env.action_spec.space.high
+    assert ((td["action"] >= low) & (td["action"] <= high)).all()
+    assert len(env.base_env.maps.scenarios) == cfg.scenario.train_maps
+    env.close()
