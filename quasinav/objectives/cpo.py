@@ -33,12 +33,12 @@ from torchrl.objectives import LossModule
 from torchrl.objectives.utils import ValueEstimators
 from torchrl.objectives.value import GAE
 
-from quasinav.safe.critics import critic_mse, make_gae, require_next, set_cost_gae_keys
+from quasinav.safe.critics import CostCriticMixin, critic_mse
 
 __all__ = ["CPOLoss"]
 
 
-class CPOLoss(LossModule):
+class CPOLoss(CostCriticMixin, LossModule):
     """Surrogates ``mean(ratio * A)``, analytic KL and critic MSEs for CPO/TRPO/PCPO.
 
     Args:
@@ -120,36 +120,7 @@ class CPOLoss(LossModule):
             "cost_explained_variance",
         ]
 
-    # -- value estimation -------------------------------------------------------------------
-    def make_value_estimator(
-        self,
-        value_type: ValueEstimators = None,
-        *,
-        cost_gamma: float | None = None,
-        cost_lmbda: float | None = None,
-        **hyperparams,
-    ) -> CPOLoss:
-        """Build the reward GAE and the cost GAE (reward key ``cost``); only GAE is supported.
-
-        ``cost_gamma``/``cost_lmbda`` default to the reward ``gamma``/``lmbda``.
-        """
-        value_type = self.default_value_estimator if value_type is None else value_type
-        if value_type != ValueEstimators.GAE:
-            raise ValueError(f"CPOLoss supports only ValueEstimators.GAE, got {value_type!r}")
-        self.value_type = value_type
-        self._value_estimator = make_gae(self.critic_network, **hyperparams)
-        cost_hp = dict(hyperparams)
-        cost_hp.update({k: v for k, v in (("gamma", cost_gamma), ("lmbda", cost_lmbda)) if v is not None})
-        self._cost_value_estimator = make_gae(self.cost_critic_network, **cost_hp)
-        self._forward_value_estimator_keys()
-        return self
-
-    @property
-    def cost_value_estimator(self) -> GAE:
-        if self._cost_value_estimator is None:
-            self.make_value_estimator()
-        return self._cost_value_estimator
-
+    # -- value estimation (make_value_estimator, estimate_advantages: CostCriticMixin) ------
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         k = self.tensor_keys
         if self._value_estimator is not None:
@@ -161,28 +132,7 @@ class CPOLoss(LossModule):
                 done=k.done,
                 terminated=k.terminated,
             )
-        if self._cost_value_estimator is not None:
-            set_cost_gae_keys(
-                self._cost_value_estimator,
-                cost=k.cost,
-                cost_advantage=k.cost_advantage,
-                cost_value_target=k.cost_value_target,
-                cost_value=k.cost_value,
-                done=k.done,
-                terminated=k.terminated,
-            )
-
-    @torch.no_grad()
-    def estimate_advantages(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Write reward and cost advantages/targets in place where they are missing."""
-        keys = tensordict.keys(True)
-        if self.tensor_keys.advantage not in keys:
-            require_next(tensordict, self.tensor_keys.reward)
-            self.value_estimator(tensordict)
-        if self.tensor_keys.cost_advantage not in keys:
-            require_next(tensordict, self.tensor_keys.cost)
-            self.cost_value_estimator(tensordict)
-        return tensordict
+        self._forward_cost_value_estimator_keys()
 
     # -- actor quantities -------------------------------------------------------------------
     def _advantages(self, td: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:

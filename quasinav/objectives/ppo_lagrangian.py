@@ -28,13 +28,13 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.utils import ValueEstimators
 from torchrl.objectives.value import GAE
 
-from quasinav.safe.critics import critic_mse, make_gae, require_next, set_cost_gae_keys
+from quasinav.safe.critics import CostCriticMixin, critic_mse
 from quasinav.safe.lagrange import LagrangeMultiplier, PIDLagrangeMultiplier
 
 __all__ = ["PPOLagrangianLoss"]
 
 
-class PPOLagrangianLoss(ClipPPOLoss):
+class PPOLagrangianLoss(CostCriticMixin, ClipPPOLoss):
     """``ClipPPOLoss`` on the Lagrangian advantage, plus a cost critic.
 
     Args:
@@ -82,60 +82,20 @@ class PPOLagrangianLoss(ClipPPOLoss):
     def out_keys(self, values):
         self._out_keys = values
 
-    def make_value_estimator(
-        self,
-        value_type: ValueEstimators = None,
-        *,
-        cost_gamma: float | None = None,
-        cost_lmbda: float | None = None,
-        **hyperparams,
-    ) -> PPOLagrangianLoss:
-        """Reward and cost GAEs; only GAE is supported. ``cost_*`` default to the reward values."""
-        value_type = ValueEstimators.GAE if value_type is None else value_type
-        if value_type != ValueEstimators.GAE:
-            raise ValueError(f"PPOLagrangianLoss supports only ValueEstimators.GAE, got {value_type!r}")
-        super().make_value_estimator(value_type, **hyperparams)
-        cost_hp = dict(hyperparams)
-        cost_hp.update({k: v for k, v in (("gamma", cost_gamma), ("lmbda", cost_lmbda)) if v is not None})
-        self._cost_value_estimator = make_gae(self.cost_critic_network, **cost_hp)
-        self._forward_value_estimator_keys()
-        return self
-
-    @property
-    def cost_value_estimator(self) -> GAE:
-        if self._cost_value_estimator is None:
-            self.make_value_estimator()
-        return self._cost_value_estimator
+    def _make_reward_value_estimator(self, value_type: ValueEstimators, **hyperparams) -> None:
+        """The reward GAE is ``ClipPPOLoss``'s."""
+        ClipPPOLoss.make_value_estimator(self, value_type, **hyperparams)
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         super()._forward_value_estimator_keys(**kwargs)
-        if self._cost_value_estimator is not None:
-            k = self.tensor_keys
-            set_cost_gae_keys(
-                self._cost_value_estimator,
-                cost=k.cost,
-                cost_advantage=k.cost_advantage,
-                cost_value_target=k.cost_value_target,
-                cost_value=k.cost_value,
-                done=k.done,
-                terminated=k.terminated,
-            )
+        self._forward_cost_value_estimator_keys()
 
-    @torch.no_grad()
-    def estimate_advantages(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Write reward and cost advantages/targets in place where they are missing."""
-        keys = tensordict.keys(True)
-        if self.tensor_keys.advantage not in keys:
-            require_next(tensordict, self.tensor_keys.reward)
-            self.value_estimator(
-                tensordict,
-                params=self._cached_critic_network_params_detached,
-                target_params=self.target_critic_network_params,
-            )
-        if self.tensor_keys.cost_advantage not in keys:
-            require_next(tensordict, self.tensor_keys.cost)
-            self.cost_value_estimator(tensordict)
-        return tensordict
+    def _reward_value_estimator_kwargs(self) -> dict:
+        """Run the reward GAE on the detached critic parameters, as ``ClipPPOLoss`` does."""
+        return {
+            "params": self._cached_critic_network_params_detached,
+            "target_params": self.target_critic_network_params,
+        }
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         k = self.tensor_keys
