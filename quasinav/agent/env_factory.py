@@ -5,8 +5,7 @@ from __future__ import annotations
 from torchrl.envs import Compose, TransformedEnv
 
 from quasinav.agent.inputs import PolicyObservation, QuasimetricInputs
-from quasinav.envs import HuskyTerrainEnv
-from quasinav.envs.twin import TwinTerrainEnv
+from quasinav.envs import HuskyTerrainEnv, TwinTerrainEnv
 from quasinav.transforms import TerrainFeatures
 
 __all__ = ["make_env", "BACKENDS"]
