@@ -1,6 +1,6 @@
 """Terrain demo: plan the grid-optimal route on each scenario, compare it with the straight route, save PNGs.
 
-Run ``quasinav-demo --out results/demo`` (or ``python -m quasinav.demo``).
+Run ``quasinav-terrain-demo --out results/terrain`` (or ``python -m quasinav.terrain_demo``).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", choices=SCENARIO_NAMES, nargs="*", default=list(SCENARIO_NAMES))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("results/demo"))
+    parser.add_argument("--out", type=Path, default=Path("results/terrain"))
     args = parser.parse_args(argv)
     rows = run_demo(args.scenario, args.seed, args.out)
     print(f"{'scenario':<12} {'oracle J':>9} {'straight J':>11} {'ratio':>6} {'oracle m':>9}  figure")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.envs.utils import step_mdp
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 __all__ = ["collect_episodes"]
 
@@ -19,18 +19,20 @@ def collect_episodes(env, policy, max_steps: int) -> tuple[TensorDictBase, torch
     """Roll ``policy`` in ``env`` until every env is done once (or ``max_steps``).
 
     Returns the ``[N, T]`` batch (root keys and ``("next", ...)``, as ``env.rollout`` gives it) and the
-    ``[N, T]`` bool mask of the steps that belong to each env's first episode.
+    ``[N, T]`` bool mask of the steps that belong to each env's first episode. Actions are sampled
+    (``ExplorationType.RANDOM``): torchrl's probabilistic actors act deterministically by default.
     """
     td = env.reset()
     n = env.batch_size[0]
     alive = torch.ones(n, dtype=torch.bool, device=env.device)
     steps, masks = [], []
-    for _ in range(max_steps):
-        td = env.step(policy(td))
-        steps.append(td.clone())
-        masks.append(alive.clone())
-        alive &= ~td.get(("next", "done")).reshape(n)
-        if not alive.any():
-            break
-        td = step_mdp(td)
+    with set_exploration_type(ExplorationType.RANDOM):
+        for _ in range(max_steps):
+            td = env.step(policy(td))
+            steps.append(td.clone())
+            masks.append(alive.clone())
+            alive &= ~td.get(("next", "done")).reshape(n)
+            if not alive.any():
+                break
+            td = step_mdp(td)
     return torch.stack(steps, dim=1), torch.stack(masks, dim=1)

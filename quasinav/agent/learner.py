@@ -14,6 +14,8 @@ where the quasimetric enters (see :mod:`quasinav.agent.networks`); it is trained
 
 from __future__ import annotations
 
+import time
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
@@ -108,6 +110,8 @@ class Learner:
 
     def update(self, batch: TensorDictBase, mask: torch.Tensor) -> dict[str, float]:
         """One learning iteration on the ``[N, T]`` batch of whole episodes (``mask`` marks real steps)."""
+        clock = time.perf_counter
+        t0 = clock()
         self._prepare(batch)
         with torch.no_grad():
             if hasattr(self.loss, "estimate_advantages"):  # CPO, PPO-Lagrangian: reward and cost GAE
@@ -116,14 +120,15 @@ class Learner:
                 self.loss.value_estimator(batch)
         batch["next", "action"] = torch.cat([batch["action"][:, 1:], batch["action"][:, -1:]], dim=1)
         flat = batch[mask]
-        metrics = {}
-        if self.algo in ("quasinav", "cpo"):
-            metrics.update(self._cpo_actor(flat))
-        else:
-            metrics.update(self._ppo_actor(flat))
+        t1 = clock()
+        metrics = self._cpo_actor(flat) if self.algo in ("quasinav", "cpo") else self._ppo_actor(flat)
+        t2 = clock()
         metrics.update(self._critics(flat))
+        t3 = clock()
         if self.quasimetric is not None:
             metrics.update(self._quasimetric(flat))
+        metrics.update({"time/gae_s": t1 - t0, "time/actor_s": t2 - t1, "time/critics_s": t3 - t2,
+                        "time/quasimetric_s": clock() - t3})
         return metrics
 
     def _cpo_actor(self, flat: TensorDictBase) -> dict[str, float]:

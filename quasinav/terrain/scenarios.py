@@ -202,7 +202,7 @@ def make_scenario(name: str, seed: int = 0, **overrides) -> Scenario:
     Example:
         >>> sc = make_scenario("hill", seed=3)
         >>> sc.terrain.shape, sc.start[0] < 0 < sc.goal[0]
-        ((128, 128), True)
+        ((160, 160), True)
         >>> bool((make_scenario("hill", seed=3).terrain.heights == sc.terrain.heights).all())
         True
     """

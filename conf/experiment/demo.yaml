@@ -1,0 +1,14 @@
+# @package _global_
+# The README's main job (quasinav-demo): a short QuasiNav training on the hill scenario in the twin,
+# evaluated in PyBullet on held-out terrains.
+experiment: demo
+iterations: 12
+checkpoint_every: 4
+env:
+  backend: twin
+  num_envs: 32
+  max_steps: 600
+eval:
+  backend: pybullet
+  episodes: 6
+  max_steps: 600

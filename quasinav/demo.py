@@ -1,0 +1,76 @@
+"""The main job: a short QuasiNav training on the hill scenario, then a held-out evaluation in PyBullet of
+the learned policy and of a uniformly random policy on the very same terrains and start/goal pairs.
+
+    quasinav-demo --out results/demo            # conf/experiment/demo.yaml, about 10 minutes on 2 cores
+    quasinav-demo --override iterations=4       # any Hydra override of the training config
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+from torchrl.data import Bounded
+from torchrl.envs.utils import RandomPolicy
+
+from quasinav.config.compose import compose_config
+from quasinav.costs import RobotConstants
+from quasinav.envs import EnvSettings
+from quasinav.evaluate import evaluate_policy
+from quasinav.train import run
+
+ROWS = [
+    ("success_rate", "success (goal reached within the safety limit)", 100.0, "%"),
+    ("reach_rate", "goal reached", 100.0, "%"),
+    ("energy_J", "energy", 1.0, "J"),
+    ("energy_per_straight_m", "energy per straight-line metre", 1.0, "J/m"),
+    ("oracle_energy_ratio", "energy / grid-optimal (reached episodes)", 1.0, ""),
+    ("violation_rate", "safety violations (share of steps)", 100.0, "%"),
+    ("violation_episodes", "episodes with a violation", 100.0, "%"),
+    ("uphill_energy_share", "uphill share of energy (oracle in brackets)", 1.0, ""),
+]
+
+
+def random_policy_for(scenario) -> RandomPolicy:
+    """A uniform random (v, omega) policy over the env's action bounds, for one env."""
+    robot, settings = RobotConstants(), EnvSettings()
+    low = torch.tensor([[settings.v_min, -robot.omega_max]])
+    high = torch.tensor([[robot.v_max, robot.omega_max]])
+    return RandomPolicy(Bounded(low=low, high=high, shape=(1, 2)))
+
+
+def format_table(learned: dict, random: dict) -> str:
+    lines = [f"{'metric':<46} {'QuasiNav':>12} {'random':>12}", "-" * 72]
+    for key, title, scale, unit in ROWS:
+        cells = []
+        for record in (learned, random):
+            value = record["metrics"].get(key, float("nan")) * scale
+            cells.append(f"{value:.1f}{unit}" if unit else f"{value:.3f}")
+        if key == "uphill_energy_share":
+            cells = [f"{c} ({learned['metrics']['oracle_uphill_energy_share']:.3f})" for c in cells]
+        lines.append(f"{title:<46} {cells[0]:>12} {cells[1]:>12}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("results/demo"))
+    parser.add_argument("--override", action="append", default=[], help="a Hydra override, e.g. iterations=4")
+    args = parser.parse_args(argv)
+    cfg = compose_config("train", ["experiment=demo", *args.override])
+    result = run(cfg, args.out / "run")
+    torch.manual_seed(cfg.eval.seed)
+    random = evaluate_policy(cfg, random_policy_for, args.out / "random")
+    learned = result["eval"]
+    print(f"\nhill scenario, {learned['episodes']} held-out episodes in {learned['backend']}, "
+          f"after {result['frames']} training frames ({result['iterations']} iterations, {cfg.env.backend.name}):")
+    print(format_table(learned, random))
+    print(f"\ntrajectory figure: {learned['figure']}")
+    (args.out / "summary.json").write_text(json.dumps(dict(learned=learned["metrics"], random=random["metrics"],
+                                                           frames=result["frames"]), indent=2))
+
+
+if __name__ == "__main__":
+    main()
