@@ -3,6 +3,8 @@
 # evaluated in PyBullet on held-out terrains.
 experiment: demo
 iterations: 12
+algo:
+  target_kl: 0.05
 checkpoint_every: 4
 env:
   backend: twin
