@@ -51,14 +51,15 @@ class Learner:
         in_dim = obs_dim + (q.dim + 1 if a.use_embedding else 0)
         self.actor = make_actor("policy_input", in_dim, low, high, a.hidden)
         self.critic = make_critic("policy_input", in_dim, a.hidden, "state_value", a.quasimetric_baseline)
-        self.cost_critic = make_critic("policy_input", in_dim, a.hidden, "cost_value", False)
+        constrained = self.algo != "ppo"
+        self.cost_critic = make_critic("policy_input", in_dim, a.hidden, "cost_value", False) if constrained else None
         self.features = QuasimetricFeatures(self.quasimetric) if self.quasimetric is not None else None
         self.prepare = TensorDictSequential(*([self.features] if self.features else []),
                                             Concat(in_keys, "policy_input"))
         self.policy = TensorDictSequential(self.prepare, self.actor)
         self._make_losses()
-        self.critic_optim = torch.optim.Adam(
-            [*self.critic.parameters(), *self.cost_critic.parameters()], lr=a.critic_lr)
+        self.critics = [c for c in (self.critic, self.cost_critic) if c is not None]
+        self.critic_optim = torch.optim.Adam([p for c in self.critics for p in c.parameters()], lr=a.critic_lr)
         if self.algo in ("ppo", "ppo_lag"):
             self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=a.actor_lr)
         if self.quasimetric is not None:
@@ -168,14 +169,14 @@ class Learner:
             for mb in self._minibatches(flat):
                 loss_v, ev = critic_mse(mb, self.critic, "state_value", "value_target")
                 total = loss_v
-                if "cost_value_target" in mb.keys():
+                if self.cost_critic is not None:
                     loss_c, cost_ev = critic_mse(mb, self.cost_critic, "cost_value", "cost_value_target")
                     total = total + loss_c
                 self.critic_optim.zero_grad()
                 total.backward()
                 self.critic_optim.step()
         out = {"critic/loss": loss_v.item(), "critic/explained_variance": ev.item()}
-        if "cost_value_target" in flat.keys():
+        if self.cost_critic is not None:
             out.update({"critic/cost_loss": loss_c.item(), "critic/cost_explained_variance": cost_ev.item()})
         return out
 
@@ -191,8 +192,8 @@ class Learner:
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
-        state = {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-                 "cost_critic": self.cost_critic.state_dict(), "critic_optim": self.critic_optim.state_dict()}
+        state = {"actor": self.actor.state_dict(), "critics": [c.state_dict() for c in self.critics],
+                 "critic_optim": self.critic_optim.state_dict()}
         if hasattr(self, "actor_optim"):
             state["actor_optim"] = self.actor_optim.state_dict()
         if hasattr(self, "tightener"):
@@ -208,8 +209,8 @@ class Learner:
 
     def load_state_dict(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        self.cost_critic.load_state_dict(state["cost_critic"])
+        for critic, critic_state in zip(self.critics, state["critics"], strict=True):
+            critic.load_state_dict(critic_state)
         self.critic_optim.load_state_dict(state["critic_optim"])
         if hasattr(self, "actor_optim"):
             self.actor_optim.load_state_dict(state["actor_optim"])
