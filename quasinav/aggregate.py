@@ -41,14 +41,18 @@ TABLE_METRICS = [
 
 
 def load_runs(root) -> list[dict]:
-    """Every ``eval.json`` below ``root``, each with its run directory under ``"run_dir"``."""
+    """The ``eval.json`` of every training run below ``root`` (a directory with ``metrics.csv``), each with
+    its run directory under ``"run_dir"``. Re-evaluations by ``quasinav-eval`` (``<run>/eval/<time>/``) are
+    not training runs and are left out, so no seed counts twice."""
     runs = []
     for path in sorted(Path(root).rglob("eval.json")):
+        if not (path.parent / "metrics.csv").exists():
+            continue
         record = json.loads(path.read_text())
         record["run_dir"] = str(path.parent)
         runs.append(record)
     if not runs:
-        raise FileNotFoundError(f"no eval.json found below {root}")
+        raise FileNotFoundError(f"no eval.json of a training run (next to metrics.csv) found below {root}")
     return runs
 
 

@@ -12,7 +12,7 @@ SMOKE = ["experiment=smoke"]
 
 
 def _run(args, tmp_path, **env):
-    environment = dict(os.environ, WANDB_MODE="disabled", **env)
+    environment = {**os.environ, "WANDB_MODE": "disabled", **env}
     proc = subprocess.run([sys.executable, "-m", *args], cwd=tmp_path, env=environment, capture_output=True,
                           text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]

@@ -110,5 +110,5 @@ def test_aggregate_writes_tables_with_cis_and_figures(tmp_path, capsys):
     assert "seeds [0, 1]" in table
     for name in ("table_methods.md", "table_methods.csv", "ablation_bars.png", "curves_train_success_rate.png"):
         assert (tmp_path / "results" / name).stat().st_size > 0
-    with pytest.raises(FileNotFoundError, match="no eval.json"):
+    with pytest.raises(FileNotFoundError, match="no eval.json of a training run"):
         load_runs(tmp_path / "results")

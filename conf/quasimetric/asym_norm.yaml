@@ -4,6 +4,7 @@ dim: 64
 components: 8
 hidden: 128
 lr: 1.0e-3
+lagrange_lr: 1.0e-2
 updates_per_iter: 20
 batch_size: 256
 buffer_size: 50000

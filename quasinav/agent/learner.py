@@ -63,7 +63,11 @@ class Learner:
         if self.algo in ("ppo", "ppo_lag"):
             self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=a.actor_lr)
         if self.quasimetric is not None:
-            self.qm_optim = torch.optim.Adam(self.qm_loss.parameters(), lr=q.lr)
+            # the cost loss's multiplier gets its own, faster group (QRL: 1e-2), as its docstring asks
+            dual = [p for n, p in self.qm_loss.named_parameters() if n == "raw_lagrange"]
+            primal = [p for n, p in self.qm_loss.named_parameters() if n != "raw_lagrange"]
+            groups = [{"params": primal}] + ([{"params": dual, "lr": q.lagrange_lr}] if dual else [])
+            self.qm_optim = torch.optim.Adam(groups, lr=q.lr)
             self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(q.buffer_size), batch_size=q.batch_size)
 
     # ------------------------------------------------------------------ construction

@@ -140,6 +140,7 @@ class QuasimetricConfig:
     components: int = 8  # IQE components (dim must be divisible)
     hidden: int = 128
     lr: float = 1e-3
+    lagrange_lr: float = 1e-2  # the cost loss's dual ascent
     updates_per_iter: int = 20
     batch_size: int = 256
     buffer_size: int = 50_000  # transitions kept for the online quasimetric loss
@@ -152,6 +153,7 @@ class QuasimetricConfig:
                     "epsilon", "margin"):
             _positive(f"quasimetric.{key}", getattr(self, key))
         _positive("quasimetric.lr", self.lr)
+        _positive("quasimetric.lagrange_lr", self.lagrange_lr)
         if self.dim % self.components:
             raise ValueError(f"quasimetric.dim ({self.dim}) must be divisible by quasimetric.components ({self.components})")
 
