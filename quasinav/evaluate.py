@@ -17,6 +17,7 @@ from scipy.sparse import csgraph
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
+from quasinav.config.schema import option
 from quasinav.agent.env_factory import make_env
 from quasinav.metrics import Episode, episode_metrics, spearman, summarise
 from quasinav.planning import build_cost_graph, oracle_plan
@@ -24,10 +25,6 @@ from quasinav.plotting import save_scenario_figure
 from quasinav.terrain import make_scenario
 
 __all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_spearman", "env_settings"]
-
-
-def _name(value) -> str:
-    return value.name if hasattr(value, "name") else str(value)
 
 
 def env_settings(env_cfg, backend: str) -> dict:
@@ -40,7 +37,7 @@ def env_settings(env_cfg, backend: str) -> dict:
 
 def held_out_episodes(cfg) -> list:
     """The evaluation scenarios, one per episode, each with its own held-out start and goal."""
-    name, params = _name(cfg.scenario.name), dict(cfg.scenario.params)
+    name, params = option(cfg.scenario.name), dict(cfg.scenario.params)
     out = []
     for k in range(cfg.eval.episodes):
         sc = make_scenario(name, cfg.scenario.eval_map_offset + k, **params)
@@ -103,7 +100,7 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
     scenario; a scripted oracle follower needs it). With ``quasimetric`` the Spearman correlation of its
     d(s, g) with the exact cost-to-go is reported too.
     """
-    backend = backend or _name(cfg.eval.backend)
+    backend = backend or option(cfg.eval.backend)
     out_dir = Path(out_dir)
     scenarios = held_out_episodes(cfg)
     rows, routes = [], {}
@@ -119,7 +116,7 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
         metrics["spearman_d_oracle"] = float(np.nanmean([quasimetric_spearman(quasimetric, sc, seed=k)
                                                          for k, sc in enumerate(scenarios[:3])]))
     figure = save_scenario_figure(scenarios[0], out_dir / "eval_trajectory.png", routes)
-    record = dict(scenario=_name(cfg.scenario.name), algo=_name(cfg.algo.name), ablation=cfg.ablation,
+    record = dict(scenario=option(cfg.scenario.name), algo=option(cfg.algo.name), ablation=cfg.ablation,
                   seed=int(cfg.seed), experiment=cfg.experiment, backend=backend, episodes=len(rows),
                   frames=int(frames), metrics=metrics, per_episode=rows, figure=str(figure))
     (out_dir / "eval.json").write_text(json.dumps(record, indent=2))

@@ -14,6 +14,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from quasinav.config.schema import option
+
 __all__ = ["RunLogger", "read_metrics"]
 
 
@@ -39,7 +41,7 @@ class RunLogger:
     def __init__(self, cfg: DictConfig, run_dir, job_type: str = "train", resume: bool = False):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        backend = cfg.logger.backend.name if hasattr(cfg.logger.backend, "name") else str(cfg.logger.backend)
+        backend = option(cfg.logger.backend)
         self._csv = None
         if backend in ("csv", "wandb"):
             path = self.run_dir / ("metrics.csv" if job_type == "train" else f"{job_type}_metrics.csv")
@@ -54,7 +56,7 @@ class RunLogger:
         from torchrl.record.loggers.wandb import WandbLogger
 
         c = cfg.logger
-        name = f"{cfg.scenario.name.name}-{cfg.algo.name.name}-{cfg.ablation}-s{cfg.seed}" if "algo" in cfg else "eval"
+        name = f"{option(cfg.scenario.name)}-{option(cfg.algo.name)}-{cfg.ablation}-s{cfg.seed}"
         return WandbLogger(
             exp_name=name,
             save_dir=str(self.run_dir),

@@ -19,6 +19,7 @@ import torch
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
+from quasinav.config.schema import option
 from quasinav.agent import Learner, collect_episodes, make_env
 from quasinav.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
 from quasinav.evaluate import env_settings, evaluate_policy
@@ -38,15 +39,11 @@ def iteration_seed(seed: int, iteration: int) -> int:
     return int(np.random.SeedSequence([seed, iteration]).generate_state(1)[0] & 0x7FFFFFFF)
 
 
-def _name(value) -> str:
-    return value.name if hasattr(value, "name") else str(value)
-
-
 def build(cfg):
     """The training env (over the training maps) and the learner."""
-    scenarios = [make_scenario(_name(cfg.scenario.name), k, **dict(cfg.scenario.params))
+    scenarios = [make_scenario(option(cfg.scenario.name), k, **dict(cfg.scenario.params))
                  for k in range(cfg.scenario.train_maps)]
-    backend = _name(cfg.env.backend)
+    backend = option(cfg.env.backend)
     env = make_env(backend, scenarios, cfg.env.num_envs, cfg.seed, max_steps=cfg.env.max_steps,
                    device=cfg.env.device, random_start_goal=True, **env_settings(cfg.env, backend))
     space = env.action_spec.space

@@ -22,6 +22,7 @@ from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import ClipPPOLoss
 
+from quasinav.config.schema import option
 from quasinav.agent.networks import Concat, QuasimetricFeatures, QuasimetricModel, make_actor, make_critic
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss, QuasimetricContrastiveLoss, QuasimetricCostLoss
 from quasinav.safe import CPOStep, LagrangeMultiplier, episode_violation_stats, make_tightener
@@ -32,19 +33,15 @@ __all__ = ["Learner"]
 QM_KEYS = ["qm_state", "action", ("next", "qm_state"), ("next", "cost"), ("next", "action")]
 
 
-def _name(value) -> str:
-    return value.name if hasattr(value, "name") else str(value)
-
-
 class Learner:
     """Everything that learns, built from the resolved config; ``update(batch, mask)`` is one iteration."""
 
     def __init__(self, cfg, obs_dim: int, low: torch.Tensor, high: torch.Tensor):
         a, q = cfg.algo, cfg.quasimetric
-        self.algo = _name(a.name)
+        self.algo = option(a.name)
         self.cfg = cfg
         self.quasimetric = (
-            QuasimetricModel(_name(q.head), q.dim, q.components, q.hidden)
+            QuasimetricModel(option(q.head), q.dim, q.components, q.hidden)
             if a.use_embedding or a.quasimetric_baseline or a.shaping else None
         )
         in_keys = ["observation"] + (["qm_embedding", "qm_distance"] if a.use_embedding else [])
@@ -78,7 +75,7 @@ class Learner:
             self.loss = CPOLoss(self.actor, self.critic, self.cost_critic)
             self.loss.set_keys(cost="unsafe")
             self.cpo_step = CPOStep(self.actor.parameters(), target_kl=a.target_kl)
-            kind = _name(t.kind)
+            kind = option(t.kind)
             kwargs = {"none": {}, "fixed": dict(margin=t.fixed_margin), "ucb": dict(alpha=t.alpha, m_max=t.m_max),
                       "integral": dict(eta=t.eta, m_max=t.m_max),
                       "pi": dict(alpha=t.alpha, eta=t.eta, m_max=t.m_max)}[kind]
@@ -94,7 +91,7 @@ class Learner:
         self.loss.make_value_estimator(**gae)
         if self.quasimetric is not None:
             m = self.quasimetric
-            if _name(q.loss) == "cost":
+            if option(q.loss) == "cost":
                 self.qm_loss = QuasimetricCostLoss(m.embedding, m.head, offset=q.offset, epsilon=q.epsilon)
             else:
                 self.qm_loss = QuasimetricContrastiveLoss(m.embedding, m.head, margin=q.margin, reduction="mean")

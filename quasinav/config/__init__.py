@@ -1,5 +1,5 @@
 """Configuration schemas (Hydra structured configs)."""
 
-from quasinav.config.schema import EvalRunConfig, TrainConfig, register_configs, validate
+from quasinav.config.schema import EvalRunConfig, TrainConfig, option, register_configs, validate
 
-__all__ = ["EvalRunConfig", "TrainConfig", "register_configs", "validate"]
+__all__ = ["EvalRunConfig", "TrainConfig", "option", "register_configs", "validate"]

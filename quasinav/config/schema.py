@@ -15,7 +15,7 @@ from typing import Any, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-__all__ = ["TrainConfig", "EvalConfig", "validate", "register_configs"]
+__all__ = ["TrainConfig", "EvalConfig", "EvalRunConfig", "option", "validate", "register_configs"]
 
 
 class ScenarioName(Enum):
@@ -257,6 +257,11 @@ class EvalRunConfig:
 
     run_dir: str = "???"
     eval: EvalConfig = field(default_factory=EvalConfig)
+
+
+def option(value) -> str:
+    """The name of a config choice, whether an enum member (typed config) or a plain string."""
+    return value.name if isinstance(value, Enum) else str(value)
 
 
 def validate(cfg: DictConfig):
