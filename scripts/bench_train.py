@@ -52,11 +52,11 @@ def inference_rate(args) -> float:
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         features = env.transform  # f(s), observation and quasimetric inputs, as applied after every step
         for _ in range(20):
-            learner.policy(features(td.clone()))
+            learner.policy(features(td))
         n = args.inference_calls
         t0 = time.perf_counter()
         for _ in range(n):
-            learner.policy(features(td.clone()))
+            learner.policy(features(td))
         rate = n / (time.perf_counter() - t0)
     env.close()
     return rate
