@@ -17,8 +17,8 @@ from scipy.sparse import csgraph
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
-from quasinav.config.schema import option
 from quasinav.agent.env_factory import make_env
+from quasinav.config.schema import option
 from quasinav.metrics import Episode, episode_metrics, spearman, summarise
 from quasinav.planning import build_cost_graph, oracle_plan
 from quasinav.plotting import save_scenario_figure

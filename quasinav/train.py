@@ -19,9 +19,9 @@ import torch
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
-from quasinav.config.schema import option
 from quasinav.agent import Learner, collect_episodes, make_env
 from quasinav.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
+from quasinav.config.schema import option
 from quasinav.evaluate import env_settings, evaluate_policy
 from quasinav.run_logger import RunLogger
 from quasinav.terrain import make_scenario

@@ -22,8 +22,8 @@ from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import ClipPPOLoss
 
-from quasinav.config.schema import option
 from quasinav.agent.networks import Concat, QuasimetricFeatures, QuasimetricModel, make_actor, make_critic
+from quasinav.config.schema import option
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss, QuasimetricContrastiveLoss, QuasimetricCostLoss
 from quasinav.safe import CPOStep, LagrangeMultiplier, episode_violation_stats, make_tightener
 from quasinav.safe.critics import critic_mse
