@@ -43,6 +43,7 @@ from quasinav.envs.calibration import (SPEED_SCHEDULE, TURN_SCHEDULE, bisect_ang
 from quasinav.envs.kinematics import TwinConstants, lag_step, traction_accel
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SOILS, soil_index
+from quasinav.reporting import write_report
 
 TIP_DIRECTIONS = {"tip_pitch_up_deg": 0.0, "tip_pitch_down_deg": math.pi, "tip_roll_deg": math.pi / 2}
 TIP_MU = 3.0  # friction of the tip trials: above tan(65 deg), so the parked robot tips before it slides
@@ -221,10 +222,7 @@ def main(argv=None) -> int:
             lines.append(f"| {trial} | ({v}, {w}) | {a[0]:.3f} / {b[0]:.3f} | {a[2]:.3f} / {b[2]:.3f} |")
             k += n
     lines.append("")
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    with open(args.out, "w") as f:
-        f.write("\n".join(lines))
-    print("\n".join(lines))
+    write_report(args.out, lines)
     return 0
 
 

@@ -27,6 +27,7 @@ from torchrl.envs.libs.safety_gymnasium import SafetyGymnasiumEnv
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss
 from quasinav.safe import CPOStep, PIDLagrangeMultiplier, episode_violation_stats
 from quasinav.safe.toy_cmdp import make_actor, make_critic
+from quasinav.reporting import write_report
 
 TASK, EP_LEN, COST_LIMIT = "SafetyPointGoal1-v0", 1000, 25.0
 
@@ -122,10 +123,7 @@ def main() -> None:
             f"{algo}: mean of the last {last} iterations: return {statistics.mean(r for r, _, _ in curve[-last:]):.2f}, "
             f"cost {statistics.mean(c for _, c, _ in curve[-last:]):.1f}"
         )
-    text = "\n".join(lines) + "\n"
-    print(text)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    write_report(args.out, lines)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from quasinav.planning import build_cost_graph, oracle_plan, straight_line_cost
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
+from quasinav.reporting import write_report
 
 
 def main() -> None:
@@ -58,10 +59,7 @@ def main() -> None:
             worst = min(worst, med)
         cells = " | ".join(f"{np.median(t):.3f}" for pair in times.values() for t in pair)
         lines.append(f"| {name} | {med:.3f} | {min(ratios):.3f} | {max(ratios):.3f} | {cells} |")
-    text = "\n".join(lines) + "\n"
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
-    print(text)
+    write_report(args.out, lines)
     print(f"min_median_straight_over_oracle_hill_directional: {worst:.3f}")
 
 

@@ -27,6 +27,7 @@ from quasinav.envs.controllers import OraclePursuitPolicy
 from quasinav.envs.sim_to_sim import scripted_episode_metrics
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
+from quasinav.reporting import write_report
 
 BACKENDS = {"pybullet": HuskyTerrainEnv, "twin": TwinTerrainEnv}
 
@@ -104,10 +105,7 @@ def main(argv=None) -> int:
                      f"{sum(r['twin']['success'] for r in rs)}/{len(rs)} | {same}/{len(rs)} | {gaps} | "
                      f"{share['pybullet']:.1%} / {share['twin']:.1%} |")
     lines.append("")
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    with open(args.out, "w") as f:
-        f.write("\n".join(lines))
-    print("\n".join(lines))
+    write_report(args.out, lines)
     return 0
 
 

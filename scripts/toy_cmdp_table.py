@@ -23,6 +23,7 @@ import torch
 import quasinav.safe.dual as dual
 from quasinav.safe import make_tightener
 from quasinav.safe.toy_cmdp import ToyRun, run_toy_cmdp
+from quasinav.reporting import write_report
 
 
 def _mean_std(xs: list[float], fmt: str) -> str:
@@ -121,10 +122,7 @@ def main() -> None:
         "|---|---|---|---|---|---|",
     ]
     rows += [_row(f"{kind}, horizon {args.horizon}", multi[kind], args.delta_v, args.late) for kind in ("none", "pi")]
-    text = "\n".join(header + rows) + "\n"
-    print(text)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    write_report(args.out, header + rows)
 
 
 if __name__ == "__main__":

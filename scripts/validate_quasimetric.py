@@ -21,6 +21,7 @@ import time
 import torch
 
 from quasinav.gridworld import FIELDS, PRESETS, SCENARIOS, scenario_world, validate, world_summary
+from quasinav.reporting import write_report
 
 ROW_KEYS = [
     ("spearman", "Spearman D*"),
@@ -112,10 +113,7 @@ def main() -> None:
             + _table(["scenario", "dstar_potential_r2", "dstar_asymmetry"]
                      + [f"asym corr {p}" for p in args.scenario_presets] + ["verdict"], verdicts)
         )
-    print(report)
-    os.makedirs(os.path.dirname(args.output) or ".", exist_ok=True)
-    with open(args.output, "w") as f:
-        f.write(report + "\n")
+    write_report(args.output, report)
 
 
 if __name__ == "__main__":
