@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import platform
 import os
+import platform
 from collections import defaultdict
 from pathlib import Path
 
@@ -32,11 +32,13 @@ TABLE_METRICS = [
     ("success_rate", "Success (%)", 100.0),
     ("energy_per_straight_m", "Energy (J per straight-line m)", 1.0),
     ("energy_per_travelled_m", "Energy (J per travelled m)", 1.0),
+    ("energy_per_progress_m", "Energy (J per m of progress to the goal)", 1.0),
     ("oracle_energy_ratio", "Energy / grid-optimal", 1.0),
     ("violation_rate", "Safety violations (% of steps)", 100.0),
     ("violation_episodes", "Episodes with a violation (%)", 100.0),
     ("uphill_energy_share", "Uphill share of energy", 1.0),
     ("spearman_d_oracle", "Spearman(d, oracle cost)", 1.0),
+    ("spearman_route_oracle", "Spearman(route cost, oracle cost)", 1.0),
 ]
 
 
@@ -102,8 +104,11 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
     with open(paths[1], "w", newline="") as f:
         csv.writer(f).writerows(rows_csv)
 
-    ablation_cols = [("success_rate", "Success Rate (%)", 100.0), ("energy_per_straight_m", "Energy (J/m)", 1.0),
-                     ("violation_rate", "Safety Violations (%)", 100.0)]
+    # energy per metre of progress: per straight-line metre would rank a policy that fails early as frugal
+    ablation_cols = [("success_rate", "Success Rate (%)", 100.0, 1),
+                     ("energy_per_progress_m", "Energy (J per m of progress)", 1.0, 1),
+                     ("oracle_energy_ratio", "Energy / grid-optimal (reached)", 1.0, 2),
+                     ("violation_rate", "Safety Violations (%)", 100.0, 1)]
     md2 = ["# Ablations (paper Table II layout)", "", *header]
     for sc in scenarios:
         md2 += [f"## {sc}", "", "| configuration | " + " | ".join(c[1] for c in ablation_cols) + " |",
@@ -111,7 +116,9 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
         for (s, algo, ablation), rs in groups.items():
             if s == sc:
                 md2.append(f"| {_variant(algo, ablation)} | " + " | ".join(
-                    format_mean_ci([r["metrics"][k] * scale for r in rs]) for k, _, scale in ablation_cols) + " |")
+                    format_mean_ci([r["metrics"].get(k, np.nan) * scale for r in rs], digits)
+                    for k, _, scale, digits in ablation_cols)
+                    + " |")
         md2.append("")
     paths.append(out / "table_ablations.md")
     paths[-1].write_text("\n".join(md2))

@@ -1,14 +1,19 @@
 """The main job: a short QuasiNav training on the hill scenario, then a held-out evaluation in PyBullet of
 the learned policy and of a uniformly random policy on the very same terrains and start/goal pairs.
 
-    quasinav-demo --out results/demo            # conf/experiment/demo.yaml, about 10 minutes on 2 cores
+    quasinav-demo --out results/demo            # conf/experiment/demo.yaml, about 4 minutes on 2 cores
     quasinav-demo --override iterations=4       # any Hydra override of the training config
+    quasinav-demo --report results/main_job.md  # also write the table, command and machine as markdown
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shlex
+import sys
+import time
+from datetime import datetime, timezone
 from pathlib import Path
 
 import torch
@@ -19,6 +24,7 @@ from quasinav.config.compose import compose_config
 from quasinav.costs import RobotConstants
 from quasinav.envs import EnvSettings
 from quasinav.evaluate import evaluate_policy
+from quasinav.reporting import machine_description, write_report
 from quasinav.train import run
 
 ROWS = [
@@ -26,6 +32,7 @@ ROWS = [
     ("reach_rate", "goal reached", 100.0, "%"),
     ("energy_J", "energy", 1.0, "J"),
     ("energy_per_straight_m", "energy per straight-line metre", 1.0, "J/m"),
+    ("energy_per_progress_m", "energy per metre of progress to the goal", 1.0, "J/m"),
     ("oracle_energy_ratio", "energy / grid-optimal (reached episodes)", 1.0, ""),
     ("violation_rate", "safety violations (share of steps)", 100.0, "%"),
     ("violation_episodes", "episodes with a violation", 100.0, "%"),
@@ -47,10 +54,14 @@ def format_table(learned: dict, random: dict) -> str:
         cells = []
         for record in (learned, random):
             value = record["metrics"].get(key, float("nan")) * scale
-            cells.append(f"{value:.1f}{unit}" if unit else f"{value:.3f}")
+            if value != value:
+                cells.append("n/a")
+            else:
+                cells.append(f"{value:.1f}{unit}" if unit else f"{value:.3f}")
         if key == "uphill_energy_share":
             cells = [f"{c} ({learned['metrics']['oracle_uphill_energy_share']:.3f})" for c in cells]
         lines.append(f"{title:<46} {cells[0]:>12} {cells[1]:>12}")
+    lines.append("n/a: no episode reached the goal (ratio) or got any closer to it (energy per metre of progress)")
     return "\n".join(lines)
 
 
@@ -58,16 +69,24 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results/demo"))
     parser.add_argument("--override", action="append", default=[], help="a Hydra override, e.g. iterations=4")
+    parser.add_argument("--report", type=Path, default=None, help="also write the results as markdown here")
     args = parser.parse_args(argv)
+    start = time.perf_counter()
     cfg = compose_config("train", ["experiment=demo", *args.override])
     result = run(cfg, args.out / "run")
     torch.manual_seed(cfg.eval.seed)
     random = evaluate_policy(cfg, random_policy_for, args.out / "random")
     learned = result["eval"]
-    print(f"\nhill scenario, {learned['episodes']} held-out episodes in {learned['backend']}, "
-          f"after {result['frames']} training frames ({result['iterations']} iterations, {cfg.env.backend.name}):")
-    print(format_table(learned, random))
-    print(f"\ntrajectory figure: {learned['figure']}")
+    heading = (f"hill scenario, {learned['episodes']} held-out episodes in {learned['backend']}, after "
+               f"{result['frames']} training frames ({result['iterations']} iterations, {cfg.env.backend.name}, "
+               f"seed {cfg.seed}):")
+    print(f"\n{heading}\n{format_table(learned, random)}\n\ntrajectory figure: {learned['figure']}")
+    if args.report:
+        command = shlex.join(["quasinav-demo", *(argv if argv is not None else sys.argv[1:])])
+        write_report(args.report, [
+            "# The main job", "", f"- command: `{command}`",
+            f"- date: {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, wall time {time.perf_counter() - start:.0f} s",
+            f"- machine: {machine_description()}", "", heading, "", "```", format_table(learned, random), "```"])
     (args.out / "summary.json").write_text(json.dumps(dict(learned=learned["metrics"], random=random["metrics"],
                                                            frames=result["frames"]), indent=2))
 

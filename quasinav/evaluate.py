@@ -18,6 +18,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from quasinav.agent.env_factory import make_env
+from quasinav.agent.inputs import QM_SCALE
+from quasinav.agent.route_guidance import route_cost_spearman
 from quasinav.config.schema import option
 from quasinav.metrics import Episode, episode_metrics, spearman, summarise
 from quasinav.planning import build_cost_graph, oracle_plan
@@ -29,7 +31,8 @@ __all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_s
 
 def env_settings(env_cfg, backend: str) -> dict:
     """Backend keyword settings from the ``env`` config node."""
-    settings = dict(control_dt=1.0 / env_cfg.control_hz)
+    settings = dict(control_dt=1.0 / env_cfg.control_hz, goal_bonus=env_cfg.goal_bonus,
+                    progress_weight=env_cfg.progress_weight, failure_penalty=env_cfg.failure_penalty)
     if backend == "pybullet":
         settings["physics_hz"] = float(env_cfg.physics_hz)
     return settings
@@ -71,10 +74,12 @@ def run_episode(cfg, policy, scenario, backend: str) -> Episode:
 
 
 @torch.no_grad()
-def quasimetric_spearman(model, scenario, pairs: int = 64, seed: int = 0, scale: float = 16.0) -> float:
-    """Spearman between the learned d(s, g) and the exact scenario cost-to-go on random free cell pairs."""
+def quasimetric_spearman(model, scenario, pairs: int = 64, seed: int = 0, scale: float = QM_SCALE,
+                         objective: str = "energy") -> float:
+    """Spearman between the learned d(s, g) and the exact cost-to-go (``objective``: the target d learns,
+    ``"energy"`` or the scenario ``"cost"``) on random free cell pairs."""
     rng = np.random.default_rng(seed)
-    graph = build_cost_graph(scenario, objective="scenario", stride=2)
+    graph = build_cost_graph(scenario, objective={"cost": "scenario"}.get(objective, objective), stride=2)
     free = np.flatnonzero(graph.safe)
     src, dst = rng.choice(free, pairs), rng.choice(free, pairs)
     dist = csgraph.dijkstra(graph.matrix, indices=np.unique(src))
@@ -93,12 +98,13 @@ def quasimetric_spearman(model, scenario, pairs: int = 64, seed: int = 0, scale:
 
 
 def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str | None = None,
-                    quasimetric=None) -> dict:
+                    quasimetric=None, guidance_for=None) -> dict:
     """Evaluate on the held-out episodes; write ``eval.json`` and a trajectory figure into ``out_dir``.
 
     ``policy_for(scenario)`` returns the TensorDict policy for one episode (a learned policy ignores the
     scenario; a scripted oracle follower needs it). With ``quasimetric`` the Spearman correlation of its
-    d(s, g) with the exact cost-to-go is reported too.
+    d(s, g) with the exact cost-to-go is reported too, and with ``guidance_for(scenario)`` (a planned
+    :class:`~quasinav.agent.route_guidance.RouteGuidance`) that of its route cost-to-go.
     """
     backend = backend or option(cfg.eval.backend)
     out_dir = Path(out_dir)
@@ -113,8 +119,12 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
                       plan.waypoints}
     metrics = summarise(rows)
     if quasimetric is not None:
-        metrics["spearman_d_oracle"] = float(np.nanmean([quasimetric_spearman(quasimetric, sc, seed=k)
+        target = option(cfg.quasimetric.target)
+        metrics["spearman_d_oracle"] = float(np.nanmean([quasimetric_spearman(quasimetric, sc, seed=k, objective=target)
                                                          for k, sc in enumerate(scenarios[:3])]))
+    if guidance_for is not None:
+        metrics["spearman_route_oracle"] = float(np.nanmean([route_cost_spearman(guidance_for(sc), sc)
+                                                             for sc in scenarios[:3]]))
     figure = save_scenario_figure(scenarios[0], out_dir / "eval_trajectory.png", routes)
     record = dict(scenario=option(cfg.scenario.name), algo=option(cfg.algo.name), ablation=cfg.ablation,
                   seed=int(cfg.seed), experiment=cfg.experiment, backend=backend, episodes=len(rows),

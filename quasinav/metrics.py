@@ -63,6 +63,7 @@ def episode_metrics(scenario, episode: Episode, oracle: Plan, cost_limit: float)
     straight = float(np.linalg.norm(goal - start))
     travelled = float(np.linalg.norm(np.diff(episode.positions, axis=0), axis=-1).sum())
     energy = float(episode.energy.sum())
+    progress = straight - float(np.linalg.norm(goal - episode.positions[-1]))
     steps = len(episode.unsafe)
     violation_rate = float(episode.unsafe.mean()) if steps else 0.0
     return dict(
@@ -72,6 +73,7 @@ def episode_metrics(scenario, episode: Episode, oracle: Plan, cost_limit: float)
         energy_J=energy,
         energy_per_straight_m=energy / straight,
         energy_per_travelled_m=energy / travelled if travelled > 0 else float("nan"),
+        progress_m=progress,
         oracle_energy_J=oracle.energy,
         oracle_energy_ratio=energy / oracle.energy if episode.reached else float("nan"),
         violation_rate=violation_rate,
@@ -95,6 +97,10 @@ def summarise(per_episode: list[dict]) -> dict:
         energy_J=mean("energy_J"),
         energy_per_straight_m=mean("energy_per_straight_m"),
         energy_per_travelled_m=mean("energy_per_travelled_m"),
+        # pooled over episodes: what a metre towards the goal cost (NaN if no episode made progress)
+        energy_per_progress_m=(sum(r["energy_J"] for r in per_episode) / progress
+                               if (progress := sum(max(r["progress_m"], 0.0) for r in per_episode)) > 0
+                               else float("nan")),
         oracle_energy_ratio=mean("oracle_energy_ratio"),
         violation_rate=float(sum(r["violation_rate"] * r["steps"] for r in per_episode)
                              / max(1, sum(r["steps"] for r in per_episode))),

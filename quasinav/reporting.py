@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import platform
 from pathlib import Path
 
-__all__ = ["write_report"]
+import torch
+
+__all__ = ["write_report", "machine_description"]
+
+
+def machine_description() -> str:
+    """One line naming the machine the numbers of a report came from."""
+    return (f"{platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+            f"Python {platform.python_version()}, torch {torch.__version__}, {torch.get_num_threads()} torch thread(s)")
 
 
 def write_report(path, lines) -> str:

@@ -48,14 +48,14 @@ def build(cfg):
                    device=cfg.env.device, random_start_goal=True, **env_settings(cfg.env, backend))
     space = env.action_spec.space
     obs_dim = env.observation_spec["observation"].shape[-1]
-    learner = Learner(cfg, obs_dim, space.low[0].cpu(), space.high[0].cpu())
+    learner = Learner(cfg, obs_dim, space.low[0].cpu(), space.high[0].cpu(), scenarios)
     return env, learner
 
 
 def evaluate_learner(cfg, learner, out_dir, frames: int) -> dict:
     """Held-out evaluation of the learner's policy (and its quasimetric, if any)."""
-    return evaluate_policy(cfg, lambda scenario: learner.policy, out_dir, frames=frames,
-                           quasimetric=learner.quasimetric)
+    return evaluate_policy(cfg, learner.policy_for, out_dir, frames=frames, quasimetric=learner.quasimetric,
+                           guidance_for=learner.guidance_for if learner.guidance is not None else None)
 
 
 def _episode_metrics(batch, mask) -> dict[str, float]:
@@ -132,7 +132,7 @@ def run(cfg, out_dir) -> dict:
             torch.manual_seed(seed)
             env.set_seed(seed)
             t0 = time.perf_counter()
-            batch, mask = collect_episodes(env, learner.policy, cfg.env.max_steps)
+            batch, mask = collect_episodes(env, learner.policy, cfg.env.max_steps, on_reset=learner.begin_episodes)
             t1 = time.perf_counter()
             metrics = learner.update(batch, mask)
             t2 = time.perf_counter()

@@ -1,5 +1,7 @@
 """End-to-end training throughput of the QuasiNav agent on each backend, where the time goes, and the
-policy + features inference rate at batch 1 on one thread.
+policy + features inference rate at batch 1 on one thread, through the TorchRL actor and through the
+deterministic deployment chain (route lookup included; the route is planned once per episode and that is
+timed in collection).
 
     python scripts/bench_train.py --iterations 3 --num-envs 16 --max-steps 200
 
@@ -34,7 +36,7 @@ def train_throughput(backend: str, args) -> tuple[float, dict]:
         torch.manual_seed(iteration_seed(0, iteration))
         env.set_seed(iteration_seed(0, iteration))
         t0 = time.perf_counter()
-        batch, mask = collect_episodes(env, learner.policy, cfg.env.max_steps)
+        batch, mask = collect_episodes(env, learner.policy, cfg.env.max_steps, on_reset=learner.begin_episodes)
         totals["time/collect_s"] += time.perf_counter() - t0
         metrics = learner.update(batch, mask)
         for key in PARTS[1:]:
@@ -45,21 +47,24 @@ def train_throughput(backend: str, args) -> tuple[float, dict]:
     return frames / elapsed, {k: v / elapsed for k, v in totals.items()}
 
 
-def inference_rate(args) -> float:
+def inference_rates(args) -> dict[str, float]:
+    """Calls per second of features + policy at batch 1: the TorchRL actor and the deployment chain."""
     cfg = compose_config("train", ["env.num_envs=1"])
     env, learner = build(cfg)
     td = env.reset()
+    learner.begin_episodes(env)  # the route is planned once per episode, not per step
+    features = env.transform  # f(s), observation and quasimetric inputs, as applied after every step
+    rates = {}
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        features = env.transform  # f(s), observation and quasimetric inputs, as applied after every step
-        for _ in range(20):
-            learner.policy(features(td))
-        n = args.inference_calls
-        t0 = time.perf_counter()
-        for _ in range(n):
-            learner.policy(features(td))
-        rate = n / (time.perf_counter() - t0)
+        for name, policy in (("torchrl actor", learner.policy), ("deployment chain", learner.deployment_policy())):
+            for _ in range(20):
+                policy(features(td))
+            t0 = time.perf_counter()
+            for _ in range(args.inference_calls):
+                policy(features(td))
+            rates[name] = args.inference_calls / (time.perf_counter() - t0)
     env.close()
-    return rate
+    return rates
 
 
 def main() -> None:
@@ -78,8 +83,8 @@ def main() -> None:
         rates[backend] = rate
         parts = ", ".join(f"{k.split('/')[1][:-2]} {100 * v:.0f}%" for k, v in shares.items())
         print(f"{backend:>8}: {rate:8.0f} training frames/s  ({parts} of wall time)")
-    rate = inference_rate(args)
-    print(f"policy + features inference at batch 1, 1 thread: {rate:.0f} Hz (goal >= 1000 Hz)")
+    for name, rate in inference_rates(args).items():
+        print(f"features + policy ({name}) at batch 1, 1 thread: {rate:.0f} Hz (goal >= 1000 Hz)")
     print(f"train_frames_per_s_twin_over_pybullet: {rates['twin'] / rates['pybullet']:.2f}")
 
 

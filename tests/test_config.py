@@ -9,7 +9,7 @@ from quasinav.config.compose import compose_config
 
 SCENARIOS = ("undulating", "hill", "directional")
 ALGOS = ("quasinav", "cpo", "ppo_lag", "ppo")
-ABLATIONS = ("full", "no_embedding", "no_tightening")
+ABLATIONS = ("full", "no_embedding", "no_tightening", "route_distance", "route_oracle")
 
 
 @pytest.mark.parametrize("scenario, algo, ablation", list(itertools.product(SCENARIOS, ALGOS, ABLATIONS)))
@@ -21,10 +21,13 @@ def test_every_combination_composes(scenario, algo, ablation):
 def test_ablations_change_what_they_say():
     full = compose_config("train", ["ablation=full"])
     assert full.algo.use_embedding and full.algo.shaping and full.algo.quasimetric_baseline
-    assert full.tightening.kind.value == "pi"
+    assert full.tightening.kind.value == "pi" and full.algo.route.value == "learned"
     no_emb = compose_config("train", ["ablation=no_embedding"])
     assert not (no_emb.algo.use_embedding or no_emb.algo.shaping or no_emb.algo.quasimetric_baseline)
+    assert no_emb.algo.route.value == "none"
     assert no_emb.tightening.kind.value == "pi"
+    assert compose_config("train", ["ablation=route_distance"]).algo.route.value == "distance"
+    assert compose_config("train", ["ablation=route_oracle"]).algo.route.value == "oracle"
     no_tight = compose_config("train", ["ablation=no_tightening"])
     assert no_tight.tightening.kind.value == "none" and no_tight.algo.use_embedding
     # the command line still wins over the ablation file
@@ -53,6 +56,11 @@ def test_group_options_compose(group, options):
         ("iterations=0", ValueError, "iterations must be > 0"),
         ("logger.mode=sometimes", ValueError, "logger.mode"),
         ("scenario.eval_map_offset=3", ValueError, "scenario.eval_map_offset"),
+        ("algo.route=dijkstra", ConfigCompositionException, "algo.route"),
+        ("algo.route_lookahead=0", ValueError, "algo.route_lookahead must be > 0"),
+        ("algo.route_margin_deg=-1", ValueError, "algo.route_margin_deg"),
+        ("quasimetric.target=time", ConfigCompositionException, "quasimetric.target"),
+        ("env.goal_bonus=-5", ValueError, "env.goal_bonus must be >= 0"),
     ],
 )
 def test_bad_configs_fail_naming_the_key(override, error, message):
@@ -86,6 +94,6 @@ def test_wandb_logger_defaults_offline_and_groups(monkeypatch):
 
 
 def test_experiment_presets_compose():
-    for exp in ("table1", "table2", "smoke"):
+    for exp in ("table1", "table2", "smoke", "demo", "ablation_small"):
         cfg = compose_config("train", [f"experiment={exp}"])
         assert cfg.experiment == exp

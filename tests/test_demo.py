@@ -9,9 +9,12 @@ TINY = ["iterations=1", "env.num_envs=2", "env.max_steps=20", "eval.episodes=1",
 
 
 def test_main_job_trains_evaluates_both_policies_and_prints_the_table(tmp_path, capsys):
-    main(["--out", str(tmp_path), *[a for o in TINY for a in ("--override", o)]])
+    overrides = [a for o in TINY for a in ("--override", o)]
+    main(["--out", str(tmp_path), "--report", str(tmp_path / "main_job.md"), *overrides])
     out = capsys.readouterr().out
     assert "QuasiNav" in out and "random" in out and "energy per straight-line metre" in out
+    report = (tmp_path / "main_job.md").read_text()
+    assert "quasinav-demo --out" in report and "cores" in report and "energy per metre of progress" in report
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary) == {"learned", "random", "frames"} and summary["frames"] > 0
     for run in ("run", "random"):

@@ -7,9 +7,16 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from quasinav.aggregate import load_runs, main as aggregate_main
+from quasinav.aggregate import load_runs
+from quasinav.aggregate import main as aggregate_main
 from quasinav.config.compose import compose_config
-from quasinav.metrics import Episode, episode_metrics, route_agreement, summarise, uphill_energy_share
+from quasinav.metrics import (
+    Episode,
+    episode_metrics,
+    route_agreement,
+    summarise,
+    uphill_energy_share,
+)
 from quasinav.planning import oracle_plan
 from quasinav.run_logger import RunLogger, read_metrics
 from quasinav.stats import format_mean_ci, mean_ci
@@ -84,6 +91,21 @@ def test_episode_metrics_success_needs_safety_and_summary_weights_steps():
     assert s["violation_rate"] == pytest.approx(m["violation_rate"] / 4)
     with pytest.raises(ValueError, match="T\\+1 positions"):
         Episode(pos, np.ones(3), np.zeros(3), True, 0)
+
+
+def test_energy_per_progress_pools_episodes_and_ignores_backward_progress():
+    sc = make_scenario("hill", seed=0)
+    plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+    pos = _densify(plan.waypoints)
+    reached = episode_metrics(sc, Episode(pos, np.full(len(pos) - 1, 2.0), np.zeros(len(pos) - 1), True, 0),
+                              plan, cost_limit=0.05)
+    away = np.array([sc.start, np.add(sc.start, (-1.0, 0.0))])  # the goal lies at +x
+    backwards = episode_metrics(sc, Episode(away, np.array([50.0]), np.zeros(1), False, 4), plan, cost_limit=0.05)
+    assert reached["progress_m"] == pytest.approx(np.linalg.norm(np.subtract(sc.goal, pos[0])), abs=1.0)
+    assert backwards["progress_m"] < 0
+    pooled = summarise([reached, backwards])["energy_per_progress_m"]
+    assert pooled == pytest.approx((reached["energy_J"] + 50.0) / reached["progress_m"])
+    assert np.isnan(summarise([backwards])["energy_per_progress_m"])
 
 
 def _fake_run(root, scenario, algo, ablation, seed, success, energy, violation):

@@ -128,8 +128,50 @@ def test_held_out_episodes_are_fixed_and_disjoint_from_training_maps():
 def test_build_uses_training_maps_and_policy_acts_within_bounds():
     cfg = compose_config("train", [*SMOKE])
     env, learner = build(cfg)
-    td = learner.policy(env.reset())
+    td = env.reset()
+    with pytest.raises(RuntimeError, match="plan"):
+        learner.policy(td.clone())
+    learner.begin_episodes(env)
+    td = learner.policy(td)
     low, high = env.action_spec.space.low, env.action_spec.space.high
     assert ((td["action"] >= low) & (td["action"] <= high)).all()
     assert len(env.base_env.maps.scenarios) == cfg.scenario.train_maps
     env.close()
+
+
+def test_learned_route_without_a_quasimetric_is_refused():
+    cfg = compose_config("train", [*SMOKE, "algo.route=learned", "ablation=no_embedding"])
+    with pytest.raises(ValueError, match="algo.route=learned plans with the quasimetric"):
+        build(cfg)
+
+
+def test_shaping_pays_progress_on_the_route_cost_and_nothing_for_standing_still():
+    cfg = compose_config("train", [*SMOKE, "algo.route=oracle", "algo.shaping_weight=2.0"])
+    env, learner = build(cfg)
+    from quasinav.agent import collect_episodes
+
+    batch, mask = collect_episodes(env, learner.policy, 40, on_reset=learner.begin_episodes)
+    env.close()
+    still = batch.clone()
+    still["next", "pose"] = still["pose"].clone()  # a batch in which nobody moved
+    for td in (batch, still):
+        learner._prepare(td)
+    progress = batch["route_cost"] - batch["next", "route_cost"]
+    torch.testing.assert_close(batch["next", "reward"], batch["next", "env_reward"] + 2.0 * progress)
+    assert progress.abs().sum() > 0
+    torch.testing.assert_close(still["next", "reward"], still["next", "env_reward"])
+
+
+def test_deployment_chain_acts_like_the_deterministic_torchrl_policy():
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    cfg = compose_config("train", [*SMOKE])
+    env, learner = build(cfg)
+    td = env.reset()
+    learner.begin_episodes(env)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        expected = learner.policy(td.clone())["action"]
+        got = learner.deployment_policy()(td.clone())["action"]
+    env.close()
+    torch.testing.assert_close(got, expected)
+    assert expected.abs().sum() > 0

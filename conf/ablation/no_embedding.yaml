@@ -4,3 +4,4 @@ algo:
   use_embedding: false
   quasimetric_baseline: false
   shaping: false
+  route: none

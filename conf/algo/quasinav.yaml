@@ -10,3 +10,4 @@ critic_epochs: 10
 use_embedding: true
 quasimetric_baseline: true
 shaping: true
+route: learned

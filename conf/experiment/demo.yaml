@@ -1,8 +1,8 @@
 # @package _global_
-# The README's main job (quasinav-demo): a short QuasiNav training on the hill scenario in the twin,
+# The README's main job (quasinav-demo, about 4 minutes on 2 cores): a short QuasiNav training on the hill scenario in the twin,
 # evaluated in PyBullet on held-out terrains.
 experiment: demo
-iterations: 12
+iterations: 15
 algo:
   target_kl: 0.05
 checkpoint_every: 4
@@ -12,5 +12,5 @@ env:
   max_steps: 600
 eval:
   backend: pybullet
-  episodes: 6
+  episodes: 10
   max_steps: 600

@@ -1,13 +1,2 @@
+# The quasimetric head; every other setting is the schema's default (quasinav/config/schema.py).
 head: iqe
-loss: cost
-dim: 64
-components: 8
-hidden: 128
-lr: 1.0e-3
-lagrange_lr: 1.0e-2
-updates_per_iter: 20
-batch_size: 256
-buffer_size: 50000
-offset: 30.0
-epsilon: 0.05
-margin: 1.0

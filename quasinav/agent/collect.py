@@ -15,14 +15,17 @@ __all__ = ["collect_episodes"]
 
 
 @torch.no_grad()
-def collect_episodes(env, policy, max_steps: int) -> tuple[TensorDictBase, torch.Tensor]:
+def collect_episodes(env, policy, max_steps: int, on_reset=None) -> tuple[TensorDictBase, torch.Tensor]:
     """Roll ``policy`` in ``env`` until every env is done once (or ``max_steps``).
 
     Returns the ``[N, T]`` batch (root keys and ``("next", ...)``, as ``env.rollout`` gives it) and the
-    ``[N, T]`` bool mask of the steps that belong to each env's first episode. Actions are sampled
+    ``[N, T]`` bool mask of the steps that belong to each env's first episode. ``on_reset(env)`` runs right
+    after the reset (the learner plans its routes there). Actions are sampled
     (``ExplorationType.RANDOM``): torchrl's probabilistic actors act deterministically by default.
     """
     td = env.reset()
+    if on_reset is not None:
+        on_reset(env)
     n = env.batch_size[0]
     alive = torch.ones(n, dtype=torch.bool, device=env.device)
     steps, masks = [], []

@@ -14,9 +14,10 @@ import torch
 from torchrl.data import Unbounded
 from torchrl.envs import CatTensors, Transform
 
-__all__ = ["PolicyObservation", "QuasimetricInputs", "POLICY_PARTS"]
+__all__ = ["PolicyObservation", "QuasimetricInputs", "POLICY_PARTS", "QM_SCALE"]
 
 POLICY_PARTS = ("terrain_features", "velocity", "attitude")
+QM_SCALE = 16.0  # metres per qm_state unit
 
 
 def PolicyObservation(out_key: str = "observation") -> CatTensors:  # noqa: N802 - a transform factory
@@ -35,7 +36,7 @@ class QuasimetricInputs(Transform):
         tensor([[1.0000, 5.0000, 1.5000]])
     """
 
-    def __init__(self, scale: float = 16.0):
+    def __init__(self, scale: float = QM_SCALE):
         super().__init__(in_keys=["pose", "goal_vector"], out_keys=["qm_state", "qm_goal"])
         if not scale > 0:
             raise ValueError(f"scale must be > 0, got {scale}")

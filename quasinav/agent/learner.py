@@ -7,9 +7,12 @@ Algorithms (``algo.name``):
 * ``ppo_lag`` -- :class:`~quasinav.objectives.PPOLagrangianLoss` (clip PPO on the Lagrangian advantage).
 * ``ppo`` -- torchrl's ``ClipPPOLoss``, no constraint.
 
-Whatever the algorithm, ``algo.use_embedding``, ``algo.quasimetric_baseline`` and ``algo.shaping`` decide
-where the quasimetric enters (see :mod:`quasinav.agent.networks`); it is trained on the traversal
-``cost`` with :class:`~quasinav.objectives.QuasimetricCostLoss` (or the paper's contrastive loss).
+Whatever the algorithm, ``algo.route`` (Proposition 1 in the loop, :mod:`quasinav.agent.route_guidance`),
+``algo.use_embedding``, ``algo.quasimetric_baseline`` and ``algo.shaping`` decide where the quasimetric
+enters (see :mod:`quasinav.agent.networks`); with a route, the baseline and the shaping use the route's
+cost-to-go ``route_cost`` instead of the direct ``d(s, g)``. The quasimetric is trained on
+``quasimetric.target`` (the step ``energy`` or the scenario ``cost``) times ``quasimetric.cost_scale`` with
+:class:`~quasinav.objectives.QuasimetricCostLoss` (or the paper's contrastive loss).
 """
 
 from __future__ import annotations
@@ -22,7 +25,17 @@ from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import ClipPPOLoss
 
-from quasinav.agent.networks import Concat, QuasimetricFeatures, QuasimetricModel, make_actor, make_critic
+from quasinav.agent.inputs import QM_SCALE
+from quasinav.agent.networks import (
+    Chain,
+    Concat,
+    DeterministicAction,
+    QuasimetricFeatures,
+    QuasimetricModel,
+    make_actor,
+    make_critic,
+)
+from quasinav.agent.route_guidance import RouteGuidance
 from quasinav.config.schema import option
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss, QuasimetricContrastiveLoss, QuasimetricCostLoss
 from quasinav.safe import CPOStep, LagrangeMultiplier, episode_violation_stats, make_tightener
@@ -30,30 +43,41 @@ from quasinav.safe.critics import critic_mse
 
 __all__ = ["Learner"]
 
-QM_KEYS = ["qm_state", "action", ("next", "qm_state"), ("next", "cost"), ("next", "action")]
+QM_KEYS = ["qm_state", "action", ("next", "qm_state"), ("next", "qm_cost"), ("next", "action")]
 
 
 class Learner:
     """Everything that learns, built from the resolved config; ``update(batch, mask)`` is one iteration."""
 
-    def __init__(self, cfg, obs_dim: int, low: torch.Tensor, high: torch.Tensor):
+    def __init__(self, cfg, obs_dim: int, low: torch.Tensor, high: torch.Tensor, scenarios=()):
         a, q = cfg.algo, cfg.quasimetric
         self.algo = option(a.name)
         self.cfg = cfg
+        self.route = option(a.route)
+        if self.route == "learned" and not (a.use_embedding or a.quasimetric_baseline or a.shaping):
+            raise ValueError("algo.route=learned plans with the quasimetric: it needs algo.use_embedding, "
+                             "algo.quasimetric_baseline or algo.shaping")
         self.quasimetric = (
             QuasimetricModel(option(q.head), q.dim, q.components, q.hidden)
             if a.use_embedding or a.quasimetric_baseline or a.shaping else None
         )
-        in_keys = ["observation"] + (["qm_embedding", "qm_distance"] if a.use_embedding else [])
-        in_dim = obs_dim + (q.dim + 1 if a.use_embedding else 0)
-        self.actor = make_actor("policy_input", in_dim, low, high, a.hidden)
-        self.critic = make_critic("policy_input", in_dim, a.hidden, "state_value", a.quasimetric_baseline)
+        # the value d(s, g) that the baseline and the shaping use: Proposition 1's route cost when planning
+        self.value_key = "route_cost" if self.route != "none" else "qm_distance"
+        in_keys = ["observation"] + (["route_vector"] if self.route != "none" else []) + (
+            ["qm_embedding", "qm_distance"] if a.use_embedding else [])
+        in_dim = obs_dim + (2 if self.route != "none" else 0) + (q.dim + 1 if a.use_embedding else 0)
+        steer = "route_vector" if self.route != "none" else "goal_vector"
+        self.actor = make_actor("policy_input", in_dim, low, high, a.hidden, steer if a.pursuit_prior else None)
+        self.action_bounds = (low, high)
+        self.critic = make_critic("policy_input", in_dim, a.hidden, "state_value",
+                                  self.value_key if a.quasimetric_baseline else None)
         constrained = self.algo != "ppo"
-        self.cost_critic = make_critic("policy_input", in_dim, a.hidden, "cost_value", False) if constrained else None
+        self.cost_critic = make_critic("policy_input", in_dim, a.hidden, "cost_value", None) if constrained else None
         self.features = QuasimetricFeatures(self.quasimetric) if self.quasimetric is not None else None
         self.prepare = TensorDictSequential(*([self.features] if self.features else []),
                                             Concat(in_keys, "policy_input"))
-        self.policy = TensorDictSequential(self.prepare, self.actor)
+        self.guidance = self._guidance(scenarios) if self.route != "none" else None
+        self.policy = self._policy(self.guidance)
         self._make_losses()
         self.critics = [c for c in (self.critic, self.cost_critic) if c is not None]
         self.critic_optim = torch.optim.Adam([p for c in self.critics for p in c.parameters()], lr=a.critic_lr)
@@ -66,6 +90,39 @@ class Learner:
             groups = [{"params": primal}] + ([{"params": dual, "lr": q.lagrange_lr}] if dual else [])
             self.qm_optim = torch.optim.Adam(groups, lr=q.lr)
             self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(q.buffer_size), batch_size=q.batch_size)
+
+    def _guidance(self, scenarios) -> RouteGuidance:
+        if not scenarios:
+            raise ValueError(f"algo.route={self.route} needs the scenarios to plan on")
+        a = self.cfg.algo
+        return RouteGuidance(scenarios, self.route, self.quasimetric, stride=a.route_stride,
+                             lookahead=a.route_lookahead, margin_deg=a.route_margin_deg,
+                             cost_scale=self.cfg.quasimetric.cost_scale, state_scale=QM_SCALE)
+
+    def _policy(self, guidance: RouteGuidance | None) -> TensorDictSequential:
+        return TensorDictSequential(*([guidance] if guidance else []), self.prepare, self.actor)
+
+    def deployment_policy(self, guidance: RouteGuidance | None = None) -> Chain:
+        """The deterministic policy as a lean chain (route lookup, quasimetric features, actor mean): what runs
+        on the robot, and what ``scripts/bench_train.py`` times. ``guidance`` defaults to the training one."""
+        guidance = guidance if guidance is not None else self.guidance
+        return Chain(*([guidance] if guidance else []), *self.prepare,
+                     DeterministicAction(self.actor, *self.action_bounds))
+
+    def begin_episodes(self, env) -> None:
+        """Plan the routes of ``env``'s freshly reset episodes (a no-op without ``algo.route``)."""
+        if self.guidance is not None:
+            self.guidance.plan(env.map_ids, env.goals)
+
+    def guidance_for(self, scenario) -> RouteGuidance:
+        """The route guidance of one env on ``scenario``, planned to its goal."""
+        guidance = self._guidance([scenario])
+        guidance.plan(torch.zeros(1, dtype=torch.long), torch.tensor([scenario.goal], dtype=torch.float32))
+        return guidance
+
+    def policy_for(self, scenario) -> TensorDictSequential:
+        """The policy for one held-out episode (one env) on ``scenario``, its route planned to the goal."""
+        return self.policy if self.guidance is None else self._policy(self.guidance_for(scenario))
 
     # ------------------------------------------------------------------ construction
     def _make_losses(self) -> None:
@@ -96,19 +153,24 @@ class Learner:
             else:
                 self.qm_loss = QuasimetricContrastiveLoss(m.embedding, m.head, margin=q.margin, reduction="mean")
             self.qm_loss.set_keys(observation="qm_state", next_observation=("next", "qm_state"))
+            if isinstance(self.qm_loss, QuasimetricCostLoss):
+                self.qm_loss.set_keys(cost=("next", "qm_cost"))
 
     # ------------------------------------------------------------------ one iteration
     @torch.no_grad()
     def _prepare(self, batch: TensorDictBase) -> None:
-        """Policy inputs at s and s', and the potential-based shaping of the reward."""
-        self.prepare(batch)
-        self.prepare(batch["next"])
+        """Policy inputs at s and s', the quasimetric's step cost, and the potential-based shaping."""
+        for td in (batch, batch["next"]):
+            if self.guidance is not None:
+                self.guidance(td)
+            self.prepare(td)
+        if self.quasimetric is not None:
+            q = self.cfg.quasimetric
+            batch["next", "qm_cost"] = batch["next", option(q.target)].float() * q.cost_scale
         if self.cfg.algo.shaping:
-            gamma = self.cfg.algo.gamma
-            phi, phi_next = -batch["qm_distance"], -batch["next", "qm_distance"]
-            keep = (~batch["next", "terminated"]).float()
+            progress = batch[self.value_key] - batch["next", self.value_key]
             batch["next", "env_reward"] = batch["next", "reward"].clone()
-            batch["next", "reward"] = batch["next", "reward"] + gamma * phi_next * keep - phi
+            batch["next", "reward"] = batch["next", "reward"] + self.cfg.algo.shaping_weight * progress
 
     def update(self, batch: TensorDictBase, mask: torch.Tensor) -> dict[str, float]:
         """One learning iteration on the ``[N, T]`` batch of whole episodes (``mask`` marks real steps)."""

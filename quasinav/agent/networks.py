@@ -5,8 +5,11 @@ How the quasimetric enters the agent (each switchable; the ``no_embedding`` abla
 * features -- ``policy_input`` = [observation, psi(s), d(s, g)] for actor and critics (detached, so only
   the quasimetric loss trains psi);
 * value baseline -- ``V(s, g) = -w * d(s, g) + residual(policy_input)`` with a learned scale w;
-* shaping -- ``r' = r + gamma * Phi(s') * (1 - terminated) - Phi(s)`` with ``Phi(s) = -w_shape * d(s, g)``,
-  which leaves the optimal policy unchanged (Ng et al., 1999).
+* shaping -- ``r' = r + w_shape * (d(s, g) - d(s', g))``: the potential ``Phi = -w_shape * d`` of Ng et al.
+  (1999) with gamma = 1 and Phi kept at terminal states. The textbook form (gamma < 1, Phi = 0 at terminal
+  states) pays ``+w d(s, g)`` for *failing* far from the goal and ``(1 - gamma) w d`` per step for standing
+  still; both made CPO learn to stop (measured). With gamma = 1 the shaping sums to the progress
+  ``d(s_0, g) - d(s_T, g)`` of an episode.
 """
 
 from __future__ import annotations
@@ -19,8 +22,8 @@ from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhN
 
 from quasinav.quasimetrics import AsymmetricNormHead, IQEHead, StateActionEmbedding, SumHead
 
-__all__ = ["Concat", "QuasimetricModel", "QuasimetricFeatures", "ResidualQuasimetricValue", "make_actor",
-           "make_critic", "make_head"]
+__all__ = ["Chain", "Concat", "DeterministicAction", "LeanModule", "PursuitPrior", "QuasimetricModel",
+           "QuasimetricFeatures", "ResidualQuasimetricValue", "make_actor", "make_critic", "make_head"]
 
 
 def make_head(name: str, dim: int, components: int):
@@ -58,10 +61,10 @@ class QuasimetricFeatures(TensorDictModuleBase):
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        state, goal = tensordict.get("qm_state"), tensordict.get("qm_goal")
-        emb = self.model.embedding.embed_state(state)
+        state = tensordict.get("qm_state")
+        emb, goal = self.model.embedding.embed_state(torch.stack([state, tensordict.get("qm_goal")])).unbind(0)
         tensordict.set("qm_embedding", emb)
-        tensordict.set("qm_distance", self.model.head(emb, self.model.embedding.embed_state(goal)).unsqueeze(-1))
+        tensordict.set("qm_distance", self.model.head(emb, goal).unsqueeze(-1))
         return tensordict
 
 
@@ -77,26 +80,114 @@ class ResidualQuasimetricValue(nn.Module):
         return self.residual(x) - self.log_w.exp() * distance
 
 
-def make_actor(in_key: str, in_dim: int, low: torch.Tensor, high: torch.Tensor, hidden: int) -> ProbabilisticActor:
-    """Goal-conditioned Tanh-Normal policy over (v, omega) within the bounds ``low``/``high`` (2,)."""
-    net = nn.Sequential(
-        MLP(in_features=in_dim, out_features=4, num_cells=[hidden, hidden], activation_class=nn.Tanh),
-        NormalParamExtractor(scale_mapping="biased_softplus_0.5"),
-    )
-    module = TensorDictModule(net, in_keys=[in_key], out_keys=["loc", "scale"])
+class PursuitPrior(nn.Module):
+    """Residual actor head: the Tanh-Normal's ``loc`` is a pure-pursuit command towards a steering point plus
+    the MLP's correction (residual RL, Johannink et al., 2019), in the distribution's pre-tanh space.
+
+    The prior drives at ``speed`` times the cosine of the bearing ``b`` to the point (0 when it lies behind)
+    and turns at ``turn_gain * b``, clipped to the action bounds; the MLP learns everything else (speed on
+    slopes, keeping clear of unsafe ground, when to deviate). ``steer`` is the body-frame (forward, left)
+    offset to the point (``route_vector`` or ``goal_vector``).
+    """
+
+    def __init__(self, net: nn.Module, low: torch.Tensor, high: torch.Tensor, speed: float = 0.8,
+                 turn_gain: float = 2.0):
+        super().__init__()
+        self.net, self.speed, self.turn_gain = net, speed, turn_gain
+        self.register_buffer("low", low.float())
+        self.register_buffer("high", high.float())
+        self.params = NormalParamExtractor(scale_mapping="biased_softplus_0.5")
+
+    def prior(self, steer: torch.Tensor) -> torch.Tensor:
+        """The pursuit command (v, omega) towards the body-frame point ``steer[..., :2]``."""
+        bearing = torch.atan2(steer[..., 1], steer[..., 0])
+        command = torch.stack([self.speed * bearing.cos().clamp_min(0.0), self.turn_gain * bearing], -1)
+        return torch.minimum(torch.maximum(command, self.low), self.high)
+
+    def forward(self, x: torch.Tensor, steer: torch.Tensor):
+        loc, scale = self.params(self.net(x))
+        unit = 2 * (self.prior(steer) - self.low) / (self.high - self.low) - 1
+        return loc + torch.atanh(unit.clamp(-0.95, 0.95)), scale
+
+
+def make_actor(in_key: str, in_dim: int, low: torch.Tensor, high: torch.Tensor, hidden: int,
+               prior_key: str | None = None) -> ProbabilisticActor:
+    """Goal-conditioned Tanh-Normal policy over (v, omega) within the bounds ``low``/``high`` (2,).
+
+    With ``prior_key`` (a body-frame steering offset) the policy is a residual on :class:`PursuitPrior`.
+    """
+    mlp = MLP(in_features=in_dim, out_features=4, num_cells=[hidden, hidden], activation_class=nn.Tanh)
+    if prior_key is None:
+        net = nn.Sequential(mlp, NormalParamExtractor(scale_mapping="biased_softplus_0.5"))
+        module = LeanModule(net, in_keys=[in_key], out_keys=["loc", "scale"])
+    else:
+        module = LeanModule(PursuitPrior(mlp, low, high), in_keys=[in_key, prior_key], out_keys=["loc", "scale"])
     return ProbabilisticActor(
         module, in_keys=["loc", "scale"], distribution_class=TanhNormal,
         distribution_kwargs={"low": low, "high": high}, return_log_prob=True, log_prob_key="action_log_prob",
     )
 
 
-def make_critic(in_key: str, in_dim: int, hidden: int, out_key: str, quasimetric_baseline: bool):
-    """A critic writing ``out_key``; with ``quasimetric_baseline`` it is ``-w d(s, g) + residual``."""
-    if quasimetric_baseline:
-        return TensorDictModule(ResidualQuasimetricValue(in_dim, hidden), in_keys=[in_key, "qm_distance"],
+def make_critic(in_key: str, in_dim: int, hidden: int, out_key: str, distance_key: str | None = None):
+    """A critic writing ``out_key``; with a ``distance_key`` (the quasimetric baseline) it is ``-w d + residual``."""
+    if distance_key is not None:
+        return TensorDictModule(ResidualQuasimetricValue(in_dim, hidden), in_keys=[in_key, distance_key],
                                 out_keys=[out_key])
     net = MLP(in_features=in_dim, out_features=1, num_cells=[hidden, hidden], activation_class=nn.Tanh)
     return ValueOperator(net, in_keys=[in_key], out_keys=[out_key])
+
+
+class LeanModule(TensorDictModuleBase):
+    """``out_keys = module(*in_keys)`` on a TensorDict: a TensorDictModule without its per-call overhead.
+
+    tensordict 0.14's ``TensorDictModule`` passes every output through ``TensorDict.from_any``, which asks
+    ``importlib`` whether pandas is installed on each call: 0.14 ms of a 0.15 ms call at batch 1 (measured),
+    the largest single cost of acting at batch 1.
+    """
+
+    def __init__(self, module: nn.Module, in_keys: list[str], out_keys: list[str]):
+        super().__init__()
+        self.module, self.in_keys, self.out_keys = module, list(in_keys), list(out_keys)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        outputs = self.module(*(tensordict.get(k) for k in self.in_keys))
+        for key, value in zip(self.out_keys, outputs if isinstance(outputs, tuple) else (outputs,), strict=True):
+            tensordict.set(key, value)
+        return tensordict
+
+
+class Chain(TensorDictModuleBase):
+    """Run TensorDict modules in order on one TensorDict (``TensorDictSequential`` without its key
+    bookkeeping, which costs about 0.7 ms per call at batch 1)."""
+
+    def __init__(self, *modules: TensorDictModuleBase):
+        super().__init__()
+        self.steps = nn.ModuleList(modules)
+        self.in_keys = list(dict.fromkeys(k for m in modules for k in m.in_keys))
+        self.out_keys = list(dict.fromkeys(k for m in modules for k in m.out_keys))
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        for module in self.steps:
+            tensordict = module(tensordict)
+        return tensordict
+
+
+class DeterministicAction(TensorDictModuleBase):
+    """The Tanh-Normal actor's deterministic action ``low + (high - low) (tanh(loc) + 1) / 2`` written to
+    ``action``, without building the distribution: the deployment path (same action as
+    :func:`make_actor`'s actor under ``ExplorationType.DETERMINISTIC``)."""
+
+    def __init__(self, actor: ProbabilisticActor, low: torch.Tensor, high: torch.Tensor):
+        super().__init__()
+        self.params = actor.module[0]  # the LeanModule writing loc and scale
+        self.in_keys, self.out_keys = list(self.params.in_keys), ["action"]
+        self.register_buffer("low", low.float())
+        self.register_buffer("high", high.float())
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        loc = self.params(tensordict).get("loc")
+        tensordict.set("action", self.low + (self.high - self.low) * (torch.tanh(loc) + 1) / 2)
+        return tensordict
 
 
 class Concat(TensorDictModuleBase):

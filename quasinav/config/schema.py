@@ -42,6 +42,18 @@ class HeadName(Enum):
     sum = "sum"
 
 
+class RouteMode(Enum):
+    none = "none"
+    learned = "learned"
+    oracle = "oracle"
+    distance = "distance"
+
+
+class QuasimetricTarget(Enum):
+    energy = "energy"
+    cost = "cost"
+
+
 class EmbeddingLoss(Enum):
     cost = "cost"
     contrastive = "contrastive"
@@ -103,9 +115,15 @@ class EnvConfig:
     physics_hz: int = 120
     control_hz: int = 10
     device: str = "cpu"
+    # the goal terms added to the paper's reward (quasinav.envs.settings.EnvSettings)
+    goal_bonus: float = 50.0
+    progress_weight: float = 1.0
+    failure_penalty: float = 10.0
 
     def __post_init__(self):
         _positive("env.num_envs", self.num_envs)
+        for key in ("goal_bonus", "progress_weight", "failure_penalty"):
+            _non_negative(f"env.{key}", getattr(self, key))
         _positive("env.max_steps", self.max_steps)
         _positive("env.control_hz", self.control_hz)
         if self.physics_hz % self.control_hz:
@@ -136,6 +154,10 @@ class QuasimetricConfig:
 
     head: HeadName = HeadName.iqe
     loss: EmbeddingLoss = EmbeddingLoss.cost
+    # the step cost d learns: the measured ``energy`` (J; asymmetric, and > 0 on flat ground, so routes
+    # differ in length) or the scenario ``cost`` (the hill's C_hill is 0 on flat ground)
+    target: QuasimetricTarget = QuasimetricTarget.energy
+    cost_scale: float = 0.01  # quasimetric units per target unit (0.01: d in hundreds of J)
     dim: int = 64
     components: int = 8  # IQE components (dim must be divisible)
     hidden: int = 128
@@ -150,7 +172,7 @@ class QuasimetricConfig:
 
     def __post_init__(self):
         for key in ("dim", "components", "hidden", "updates_per_iter", "batch_size", "buffer_size", "offset",
-                    "epsilon", "margin"):
+                    "epsilon", "margin", "cost_scale"):
             _positive(f"quasimetric.{key}", getattr(self, key))
         _positive("quasimetric.lr", self.lr)
         _positive("quasimetric.lagrange_lr", self.lagrange_lr)
@@ -177,7 +199,18 @@ class AlgoConfig:
     lagrangian_lr: float = 0.05
     use_embedding: bool = True  # quasimetric embedding features for actor and critics
     quasimetric_baseline: bool = True  # V(s, g) = -d(s, g) + learned residual
-    shaping: bool = True  # potential-based shaping with Phi(s) = -d(s, g)
+    shaping: bool = True  # reward + shaping_weight * (d(s, g) - d(s', g)) (quasinav.agent.networks)
+    shaping_weight: float = 1.0
+    # Proposition 1 in the loop (quasinav.agent.route_guidance): plan on the map graph with the learned d as
+    # edge costs ("learned"), the true energy ("oracle", a privileged reference) or the edge length
+    # ("distance", the control: the safe graph without a cost model); the policy then
+    # sees the route's look-ahead point and d(s, g) becomes the route's cost-to-go
+    route: RouteMode = RouteMode.none
+    # residual actor on a pure-pursuit prior towards the route point (or the goal without a route)
+    pursuit_prior: bool = True
+    route_stride: int = 2  # map samples per graph node
+    route_lookahead: float = 2.0  # m along the route to the steering point
+    route_margin_deg: float = 5.0  # the route keeps this far inside the slope / pitch / roll limits
 
     def __post_init__(self):
         _open_unit("algo.gamma", self.gamma)
@@ -185,8 +218,10 @@ class AlgoConfig:
             raise ValueError(f"algo.gae_lambda must lie in [0, 1], got {self.gae_lambda}")
         _open_unit("algo.cost_limit", self.cost_limit)
         for key in ("target_kl", "critic_lr", "actor_lr", "clip_epsilon", "lagrangian_lr", "hidden",
-                    "critic_epochs", "ppo_epochs", "minibatch_size"):
+                    "critic_epochs", "ppo_epochs", "minibatch_size", "route_stride", "route_lookahead",
+                    "shaping_weight"):
             _positive(f"algo.{key}", getattr(self, key))
+        _non_negative("algo.route_margin_deg", self.route_margin_deg)
 
 
 @dataclass

@@ -20,7 +20,10 @@ class EnvSettings:
     Reward: ``reward = paper_reward + progress_weight * (d_prev - d) + goal_bonus * success
     - failure_penalty * failure``, with ``d`` the horizontal distance to the goal. The paper's rewards alone
     give no incentive to reach the goal (hill scenario), hence the goal terms; set all three to 0 for the
-    pure paper reward, which is also written to ``paper_reward``.
+    pure paper reward, which is also written to ``paper_reward``. The bonus must outweigh the climbing the
+    route needs: the hill reward charges ``alpha_hill * kappa_up`` = 10 per metre climbed, so with a bonus
+    of 10 a policy that stays put scores higher than one that reaches a goal 2 m up (measured: CPO learned
+    exactly that); 50 makes reaching the goal the better return.
     """
 
     control_dt: float = 0.1  # s per agent step (10 Hz)
@@ -28,7 +31,7 @@ class EnvSettings:
     patch_size: int = 16  # egocentric patch side, in samples
     patch_resolution: float | None = None  # m between patch samples; None: the map's resolution
     history: int = 5  # headings / strides kept for the curvature feature
-    goal_bonus: float = 10.0
+    goal_bonus: float = 50.0
     progress_weight: float = 1.0  # reward per metre of progress towards the goal
     failure_penalty: float = 10.0
     random_start_goal: bool = False  # False: the scenario's start and goal; True: Scenario.sample_start_goal

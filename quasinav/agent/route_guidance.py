@@ -1,0 +1,198 @@
+"""Proposition 1 in the loop: plan on the terrain graph with the learned quasimetric as edge costs.
+
+The paper's Proposition 1: if ``d`` recovers the optimal short-horizon values, the minimum-cost path in the
+state graph ``G`` with edge weights ``d(s, s')`` is the optimal constrained route. Here ``G`` is the
+16-connected grid of each map at ``stride`` (the structure of :func:`~quasinav.planning.build_cost_graph`,
+which drops unsafe cells and edges whose pitch or side-slope exceed the safety limits: the constraint
+``C <= delta`` of the proposition, read from the elevation map), and its weights are
+
+* ``"learned"`` -- ``d(n, m)`` of the online quasimetric between the nodes' ``qm_state`` (the method), or
+* ``"oracle"`` -- the analytic edge energy in J times ``cost_scale`` (a privileged reference), or
+* ``"distance"`` -- the edge length in metres (the shortest safe route: what the graph's safety structure
+  gives without any cost model; the control for what the learned d adds).
+
+Per episode (after each reset) :meth:`RouteGuidance.plan` runs Dijkstra from every env's goal on the reversed
+graph. Each step :class:`RouteGuidance` then writes, from the robot's pose,
+
+* ``route_vector`` (2): the body-frame (forward, left) offset to the route point ``lookahead`` metres ahead,
+  divided by ``lookahead`` (so about unit length);
+* ``route_cost`` (1): the route's cost-to-go ``D_G(s, g)`` in quasimetric units (Proposition 1's value).
+
+Off the graph (an unsafe cell, or one cut off from the goal) the robot is steered to the nearest node that
+reaches the goal, and its cost-to-go is that node's plus the gap at the graph's mean cost per metre.
+
+Example:
+    >>> import torch
+    >>> from tensordict import TensorDict
+    >>> from quasinav.terrain import make_scenario
+    >>> sc = make_scenario("hill", seed=0)
+    >>> guide = RouteGuidance([sc], mode="oracle")
+    >>> guide.plan(torch.tensor([0]), torch.tensor([sc.goal], dtype=torch.float32))
+    >>> td = guide(TensorDict({"pose": torch.tensor([[*sc.start, 0.0, 0.0]])}, [1]))
+    >>> td["route_vector"].shape, bool(td["route_cost"] > 0)
+    (torch.Size([1, 2]), True)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import torch
+from scipy import ndimage, stats
+from scipy.sparse import csgraph, csr_matrix
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from quasinav.agent.inputs import QM_SCALE
+from quasinav.planning import build_cost_graph
+
+__all__ = ["RouteGuidance", "ROUTE_MODES", "route_cost_spearman"]
+
+ROUTE_MODES = ("learned", "oracle", "distance")
+_LIMITS = ("unsafe_slope_deg", "unsafe_pitch_deg", "unsafe_roll_deg")
+
+
+class _MapGraph:
+    """The safe-edge structure of one map's cost graph, its nodes' ``qm_state`` and its energy weights."""
+
+    def __init__(self, scenario, stride: int, state_scale: float, margin_deg: float):
+        s = scenario.safety
+        tightened = dataclasses.replace(s, **{k: getattr(s, k) - margin_deg for k in _LIMITS})
+        graph = build_cost_graph(dataclasses.replace(scenario, safety=tightened), "energy", stride=stride)
+        coo = graph.matrix.tocoo()
+        self.src, self.dst, self.energy = coo.row, coo.col, coo.data
+        self.xy, self.shape, self.n = graph.xy, graph.shape, graph.xy.shape[0]
+        z = scenario.terrain.height_at(self.xy[:, 0], self.xy[:, 1])
+        self.states = torch.tensor(np.column_stack([self.xy, z]) / state_scale, dtype=torch.float32)
+        self.lengths = np.linalg.norm(self.xy[self.dst] - self.xy[self.src], axis=-1)
+
+    def matrix(self, weights: np.ndarray) -> csr_matrix:
+        # csgraph reads explicit zeros as missing edges: floor the weights
+        return csr_matrix((np.maximum(weights, 1e-9), (self.src, self.dst)), shape=(self.n, self.n))
+
+
+class RouteGuidance(TensorDictModuleBase):
+    """Plans per-env routes to the goals and writes ``route_vector`` / ``route_cost`` from ``pose``.
+
+    Args:
+        scenarios: the maps (same shape, resolution and origin), indexed by the env's map id.
+        mode: ``"learned"`` (edge weights from ``quasimetric``), ``"oracle"`` (energy x ``cost_scale``) or
+            ``"distance"`` (metres).
+        quasimetric: a :class:`~quasinav.agent.networks.QuasimetricModel` (``mode="learned"``).
+        stride: map samples per graph node.
+        lookahead: metres along the route to the steering point.
+        margin_deg: the graph keeps slopes, pitches and side-slopes this many degrees inside the safety
+            limits (a route on the limit is violated by any tracking error).
+        cost_scale: quasimetric units per J (``mode="oracle"``; the learned d carries its own units).
+        state_scale: metres per ``qm_state`` unit (:data:`~quasinav.agent.inputs.QM_SCALE`).
+    """
+
+    in_keys = ["pose"]
+    out_keys = ["route_vector", "route_cost"]
+
+    def __init__(self, scenarios, mode: str = "learned", quasimetric=None, *, stride: int = 2,
+                 lookahead: float = 3.0, margin_deg: float = 5.0, cost_scale: float = 0.01,
+                 state_scale: float = QM_SCALE):
+        super().__init__()
+        if mode not in ROUTE_MODES:
+            raise ValueError(f"route mode must be one of {ROUTE_MODES}, got {mode!r}")
+        if mode == "learned" and quasimetric is None:
+            raise ValueError("mode='learned' needs the quasimetric model")
+        if not lookahead > 0 or not cost_scale > 0:
+            raise ValueError(f"lookahead and cost_scale must be > 0, got {lookahead} and {cost_scale}")
+        if not 0 <= margin_deg < min(getattr(scenarios[0].safety, k) for k in _LIMITS):
+            raise ValueError(f"margin_deg must be >= 0 and below every safety limit, got {margin_deg}")
+        self.mode, self.quasimetric, self.lookahead, self.cost_scale = mode, quasimetric, lookahead, cost_scale
+        self.stride, self.margin_deg = stride, margin_deg
+        self.graphs = [_MapGraph(sc, stride, state_scale, margin_deg) for sc in scenarios]
+        t = scenarios[0].terrain
+        self.origin, self.step = t.origin, t.resolution * stride
+        self.grid = self.graphs[0].shape
+        self.max_hops = math.ceil(lookahead / self.step)
+        self.cost_to_go = self.targets = self.reached = None
+
+    # ------------------------------------------------------------------ planning
+    @torch.no_grad()
+    def edge_weights(self, k: int) -> np.ndarray:
+        """Edge weights of map ``k`` under the current mode (quasimetric units)."""
+        g = self.graphs[k]
+        if self.mode == "oracle":
+            return g.energy * self.cost_scale
+        if self.mode == "distance":
+            return g.lengths
+        z = self.quasimetric.embedding.embed_state(g.states)
+        return self.quasimetric.head(z[g.src], z[g.dst]).double().numpy()
+
+    def _field(self, k: int, goal_node: int, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cost-to-go (n,), steering points (n, 2) and reaches-the-goal mask (n,) of map ``k`` to ``goal_node``."""
+        g = self.graphs[k]
+        dist, succ = csgraph.dijkstra(g.matrix(weights).T.tocsr(), indices=goal_node, return_predecessors=True)
+        ahead, arc = np.arange(g.n), np.zeros(g.n)
+        for _ in range(self.max_hops):  # walk each node's route until `lookahead` metres of arc
+            nxt = succ[ahead]
+            move = (nxt >= 0) & (arc < self.lookahead)
+            arc[move] += np.linalg.norm(g.xy[nxt[move]] - g.xy[ahead[move]], axis=-1)
+            ahead = np.where(move, nxt, ahead)
+        targets = g.xy[ahead]
+        reached = np.isfinite(dist)
+        if not reached.any():  # the goal is off the graph: steer straight to it
+            return np.zeros(g.n), np.broadcast_to(g.xy[goal_node], (g.n, 2)).copy(), reached
+        if not reached.all():
+            _, (ii, jj) = ndimage.distance_transform_edt(~reached.reshape(self.grid), return_indices=True)
+            nearest = (ii * self.grid[1] + jj).ravel()
+            per_metre = weights.sum() / g.lengths.sum()
+            gap = np.linalg.norm(g.xy - g.xy[nearest], axis=-1)
+            off = ~reached
+            dist[off] = dist[nearest[off]] + per_metre * gap[off]
+            targets[off] = g.xy[nearest[off]]
+        return dist, targets, reached
+
+    def node_of(self, xy: torch.Tensor) -> torch.Tensor:
+        """Flat index of the graph node nearest to world points ``(..., 2)``."""
+        i = torch.round((xy[..., 0] - self.origin[0]) / self.step).long().clamp(0, self.grid[0] - 1)
+        j = torch.round((xy[..., 1] - self.origin[1]) / self.step).long().clamp(0, self.grid[1] - 1)
+        return i * self.grid[1] + j
+
+    def plan(self, map_ids: torch.Tensor, goals: torch.Tensor) -> None:
+        """Plan every env's route: env ``i`` on map ``map_ids[i]`` to ``goals[i]`` (x, y)."""
+        goal_nodes = self.node_of(goals.cpu()).tolist()
+        weights, fields = {}, {}
+        for k, node in zip(map_ids.tolist(), goal_nodes):
+            if (k, node) not in fields:
+                if k not in weights:
+                    weights[k] = self.edge_weights(k)
+                fields[k, node] = self._field(k, node, weights[k])
+        chosen = [fields[k, node] for k, node in zip(map_ids.tolist(), goal_nodes)]
+        self.cost_to_go = torch.tensor(np.stack([c for c, _, _ in chosen]), dtype=torch.float32)
+        self.targets = torch.tensor(np.stack([t for _, t, _ in chosen]), dtype=torch.float32)
+        self.reached = np.stack([r for _, _, r in chosen])
+
+    # ------------------------------------------------------------------ per step
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if self.cost_to_go is None:
+            raise RuntimeError("RouteGuidance.plan() must run after each reset, before the policy acts")
+        pose = tensordict.get("pose")
+        n = self.cost_to_go.shape[0]
+        if pose.shape[0] != n:
+            raise ValueError(f"planned for {n} envs, got a batch of {tuple(pose.shape[:-1])}")
+        node = self.node_of(pose[..., :2])
+        rows = torch.arange(n).view(n, *([1] * (node.dim() - 1))).expand_as(node)
+        offset = self.targets[rows, node] - pose[..., :2]
+        c, s = torch.cos(pose[..., 3]), torch.sin(pose[..., 3])
+        body = torch.stack([c * offset[..., 0] + s * offset[..., 1], -s * offset[..., 0] + c * offset[..., 1]], -1)
+        tensordict.set("route_vector", body / self.lookahead)
+        tensordict.set("route_cost", self.cost_to_go[rows, node].unsqueeze(-1))
+        return tensordict
+
+
+
+def route_cost_spearman(guidance: RouteGuidance, scenario) -> float:
+    """Spearman of a planned one-env ``guidance``'s cost-to-go with the exact energy cost-to-go to the same
+    goal over the graph nodes that reach it (how well the routes rank, whatever d's units)."""
+    exact = RouteGuidance([scenario], "oracle", stride=guidance.stride, margin_deg=guidance.margin_deg)
+    goal = torch.tensor([scenario.goal], dtype=torch.float32)
+    exact.plan(torch.zeros(1, dtype=torch.long), goal)
+    truth, reached = exact.cost_to_go[0].numpy(), exact.reached[0]
+    return float(stats.spearmanr(guidance.cost_to_go[0].numpy()[reached], truth[reached]).statistic)

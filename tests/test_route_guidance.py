@@ -1,0 +1,153 @@
+"""Proposition 1 in the loop (RouteGuidance) and the residual pursuit actor."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from quasinav.agent.networks import PursuitPrior, QuasimetricModel
+from quasinav.agent.route_guidance import RouteGuidance, route_cost_spearman
+from quasinav.terrain import make_scenario
+
+
+@pytest.fixture(scope="module")
+def hill():
+    return make_scenario("hill", seed=0)
+
+
+@pytest.fixture(scope="module")
+def flat():
+    return make_scenario("hill", seed=0, hill_height=0.0, tilt=0.0, size=64)
+
+
+def _pose(xy, yaw=0.0):
+    return TensorDict({"pose": torch.tensor([[*xy, 0.0, yaw]], dtype=torch.float32)}, [1])
+
+
+def _plan(guide, goal):
+    guide.plan(torch.tensor([0]), torch.tensor([goal], dtype=torch.float32))
+
+
+def test_flat_route_points_at_the_goal_and_costs_its_distance(flat):
+    guide = RouteGuidance([flat], "distance", lookahead=2.0)
+    start, goal = (-5.0, -3.0), (5.0, 3.0)
+    _plan(guide, goal)
+    td = guide(_pose(start))
+    to_goal = np.subtract(goal, start)
+    bearing = math.atan2(td["route_vector"][0, 1], td["route_vector"][0, 0])
+    assert abs(bearing - math.atan2(to_goal[1], to_goal[0])) < 0.25
+    assert 0.9 < float(td["route_vector"].norm()) < 1.3  # about lookahead metres, over lookahead
+    # 16-connected grid: within a few per cent of the straight line, never below it
+    assert np.linalg.norm(to_goal) <= float(td["route_cost"]) < 1.05 * np.linalg.norm(to_goal) + 0.5
+    assert float(guide(_pose(goal))["route_cost"]) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_route_vector_is_in_the_body_frame(flat):
+    guide = RouteGuidance([flat], "distance")
+    _plan(guide, (6.0, 0.0))
+    ahead = guide(_pose((-6.0, 0.0), yaw=0.0))["route_vector"][0]
+    left_turned = guide(_pose((-6.0, 0.0), yaw=math.pi / 2))["route_vector"][0]
+    assert ahead[0] > 0.9 and abs(ahead[1]) < 0.1
+    assert left_turned[1] < -0.9 and abs(left_turned[0]) < 0.1  # facing +y, the goal (+x) is on the right
+
+
+def test_oracle_route_detours_around_the_hill_and_keeps_the_margin(hill):
+    guide = RouteGuidance([hill], "oracle", margin_deg=5.0)
+    _plan(guide, hill.goal)
+    graph = guide.graphs[0]
+    t = hill.terrain
+    # walk the steering points from the start: every visited node is safe within the margin
+    node = int(guide.node_of(torch.tensor(hill.start)))
+    limit = math.radians(hill.safety.unsafe_slope_deg - 5.0)
+    length, costs = 0.0, [float(guide.cost_to_go[0, node])]
+    for _ in range(200):
+        nxt = int(guide.node_of(guide.targets[0, node]))
+        if nxt == node:
+            break
+        length += float(np.linalg.norm(graph.xy[nxt] - graph.xy[node]))
+        node = nxt
+        costs.append(float(guide.cost_to_go[0, node]))
+        i, j = t.cell_of(*graph.xy[node])
+        assert t.slope[i, j] <= limit + 1e-6
+    assert np.linalg.norm(np.subtract(graph.xy[node], hill.goal)) < 1.0
+    assert all(b <= a + 1e-9 for a, b in zip(costs, costs[1:]))  # cost-to-go falls along the route
+    assert length > 1.02 * np.linalg.norm(np.subtract(hill.goal, hill.start))
+
+
+def test_off_graph_positions_steer_back_to_the_graph_with_a_higher_cost(hill):
+    guide = RouteGuidance([hill], "oracle", margin_deg=5.0)
+    _plan(guide, hill.goal)
+    t = hill.terrain
+    steepest = np.unravel_index(np.argmax(t.slope), t.shape)
+    assert t.slope[steepest] > math.radians(hill.safety.unsafe_slope_deg - 5.0)  # an off-graph cell
+    xy = t.xy_of(*steepest)
+    td = guide(_pose(xy))
+    target = guide.targets[0, int(guide.node_of(torch.tensor(xy, dtype=torch.float32)))].numpy()
+    assert 0 < np.linalg.norm(target - np.asarray(xy)) < 6.0  # the nearest node that reaches the goal
+    assert torch.isfinite(td["route_cost"]).all() and torch.isfinite(td["route_vector"]).all()
+    assert float(td["route_cost"]) > float(guide(_pose(hill.goal))["route_cost"])
+
+
+def test_learned_mode_weights_are_the_quasimetric_of_the_edge_nodes(flat):
+    torch.manual_seed(0)
+    model = QuasimetricModel("iqe", 16, 4, 32)
+    guide = RouteGuidance([flat], "learned", model)
+    g = guide.graphs[0]
+    weights = guide.edge_weights(0)
+    k = [0, len(weights) // 2, len(weights) - 1]
+    expected = model.distance(g.states[g.src[k]], g.states[g.dst[k]]).detach().double().numpy()
+    np.testing.assert_allclose(weights[k], expected, rtol=1e-5)
+
+
+def test_batched_forward_matches_per_step_and_bad_use_raises(flat):
+    guide = RouteGuidance([flat, flat], "distance")
+    with pytest.raises(RuntimeError, match="plan"):
+        guide(_pose((0.0, 0.0)))
+    guide.plan(torch.tensor([0, 1]), torch.tensor([[5.0, 0.0], [-5.0, 2.0]]))
+    poses = torch.randn(2, 7, 4) * 3
+    batched = guide(TensorDict({"pose": poses}, [2, 7]))
+    for t in range(7):
+        step = guide(TensorDict({"pose": poses[:, t]}, [2]))
+        torch.testing.assert_close(batched["route_vector"][:, t], step["route_vector"])
+        torch.testing.assert_close(batched["route_cost"][:, t], step["route_cost"])
+    with pytest.raises(ValueError, match="planned for 2 envs"):
+        guide(_pose((0.0, 0.0)))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(mode="astar"), "route mode"), (dict(mode="learned"), "quasimetric"),
+    (dict(mode="distance", lookahead=0.0), "lookahead"), (dict(mode="distance", margin_deg=30.0), "margin_deg"),
+])
+def test_bad_arguments_name_the_value(flat, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        RouteGuidance([flat], **kwargs)
+
+
+def test_pursuit_prior_is_the_deterministic_action_of_an_untrained_residual():
+    low, high = torch.tensor([-1.0, -2.0]), torch.tensor([1.0, 2.0])
+    net = torch.nn.Linear(3, 4)
+    torch.nn.init.zeros_(net.weight)
+    torch.nn.init.zeros_(net.bias)
+    prior = PursuitPrior(net, low, high)
+    steer = torch.tensor([[1.0, 0.0], [1.0, 1.0], [-1.0, 0.0]])
+    with torch.no_grad():
+        loc, scale = prior(torch.zeros(3, 3), steer)
+    action = low + (high - low) * (torch.tanh(loc) + 1) / 2
+    torch.testing.assert_close(action[0], torch.tensor([0.8, 0.0]), atol=1e-5, rtol=0)
+    assert action[1, 0] == pytest.approx(0.8 * math.cos(math.pi / 4), abs=1e-4)
+    assert action[1, 1] == pytest.approx(2.0 * math.pi / 4, abs=1e-4)  # target on the left: turn left
+    assert action[2, 0] == pytest.approx(0.0, abs=1e-5)  # target behind: turn on the spot
+    assert (scale > 0).all()
+
+
+def test_route_cost_spearman_is_one_for_the_oracle_and_lower_for_plain_distance(hill):
+    goal = torch.tensor([hill.goal], dtype=torch.float32)
+    scores = {}
+    for mode in ("oracle", "distance"):
+        guide = RouteGuidance([hill], mode)
+        guide.plan(torch.tensor([0]), goal)
+        scores[mode] = route_cost_spearman(guide, hill)
+    assert scores["oracle"] == pytest.approx(1.0)
+    assert 0.0 < scores["distance"] < 0.999
