@@ -39,8 +39,9 @@ def test_flat_route_points_at_the_goal_and_costs_its_distance(flat):
     bearing = math.atan2(td["route_vector"][0, 1], td["route_vector"][0, 0])
     assert abs(bearing - math.atan2(to_goal[1], to_goal[0])) < 0.25
     assert 0.9 < float(td["route_vector"].norm()) < 1.3  # about lookahead metres, over lookahead
-    # 16-connected grid: within a few per cent of the straight line, never below it
-    assert np.linalg.norm(to_goal) <= float(td["route_cost"]) < 1.05 * np.linalg.norm(to_goal) + 0.5
+    # the search starts on the goal circle; on a 16-connected grid within a few per cent of the straight line
+    straight = np.linalg.norm(to_goal) - flat.goal_radius
+    assert straight - 0.5 <= float(td["route_cost"]) < 1.05 * straight + 0.5  # 0.5: the start snaps to a node
     assert float(guide(_pose(goal))["route_cost"]) == pytest.approx(0.0, abs=1e-6)
 
 
@@ -90,15 +91,32 @@ def test_off_graph_positions_steer_back_to_the_graph_with_a_higher_cost(hill):
     assert float(td["route_cost"]) > float(guide(_pose(hill.goal))["route_cost"])
 
 
-def test_learned_mode_weights_are_the_quasimetric_of_the_edge_nodes(flat):
+def test_learned_mode_weights_are_the_quasimetric_of_the_edge_nodes_in_metres(flat):
     torch.manual_seed(0)
     model = QuasimetricModel("iqe", 16, 4, 32)
     guide = RouteGuidance([flat], "learned", model)
     g = guide.graphs[0]
     weights = guide.edge_weights(0)
-    k = [0, len(weights) // 2, len(weights) - 1]
-    expected = model.distance(g.states[g.src[k]], g.states[g.dst[k]]).detach().double().numpy()
-    np.testing.assert_allclose(weights[k], expected, rtol=1e-5)
+    raw = model.distance(g.states[g.src], g.states[g.dst]).detach().double().numpy()
+    np.testing.assert_allclose(weights / raw, np.full(len(raw), g.lengths.sum() / raw.sum()), rtol=1e-4)
+    assert weights.sum() == pytest.approx(g.lengths.sum())  # normalised to metres of average terrain
+
+
+def test_a_goal_on_a_dropped_cell_is_still_reached_by_the_routes(hill):
+    """A goal cell the tightened graph drops (no edge leads to it) must not cut the goal off."""
+    guide = RouteGuidance([hill], "oracle", margin_deg=5.0)
+    g = guide.graphs[0]
+    t = hill.terrain
+    limit = math.radians(hill.safety.unsafe_slope_deg - 5.0)
+    steep = [n for n in np.flatnonzero(~g.entered) if limit < t.slope[t.cell_of(*g.xy[n])]
+             and np.linalg.norm(g.xy[n]) < 15]
+    goal = tuple(g.xy[steep[0]])
+    _plan(guide, goal)
+    assert guide.reached[0].mean() > 0.5  # most of the map routes to it
+    start = torch.tensor(hill.start, dtype=torch.float32)
+    node = int(guide.node_of(start))
+    assert guide.reached[0, node]
+    assert float(guide(_pose(hill.start))["route_cost"]) >= np.linalg.norm(np.subtract(goal, hill.start)) - 3.0
 
 
 def test_batched_forward_matches_per_step_and_bad_use_raises(flat):
@@ -149,5 +167,9 @@ def test_route_cost_spearman_is_one_for_the_oracle_and_lower_for_plain_distance(
         guide = RouteGuidance([hill], mode)
         guide.plan(torch.tensor([0]), goal)
         scores[mode] = route_cost_spearman(guide, hill)
-    assert scores["oracle"] == pytest.approx(1.0)
+    assert scores["oracle"] == pytest.approx(1.0)  # the reference against itself: the metric's maximum
     assert 0.0 < scores["distance"] < 0.999
+    torch.manual_seed(0)
+    untrained = RouteGuidance([hill], "learned", QuasimetricModel("iqe", 16, 4, 32))
+    untrained.plan(torch.tensor([0]), goal)
+    assert route_cost_spearman(untrained, hill) < scores["distance"]

@@ -1,5 +1,5 @@
 # @package _global_
-# Privileged reference: the planner-in-the-loop with the true energy as edge costs (an upper bound on what
-# a perfectly learned quasimetric could give the route).
+# Privileged reference: the planner-in-the-loop with the true energy as edge costs (what a quasimetric that
+# had learned the energy exactly would give the route; not a bound on the whole agent's results).
 algo:
   route: oracle

@@ -96,8 +96,7 @@ class Learner:
             raise ValueError(f"algo.route={self.route} needs the scenarios to plan on")
         a = self.cfg.algo
         return RouteGuidance(scenarios, self.route, self.quasimetric, stride=a.route_stride,
-                             lookahead=a.route_lookahead, margin_deg=a.route_margin_deg,
-                             cost_scale=self.cfg.quasimetric.cost_scale, state_scale=QM_SCALE)
+                             lookahead=a.route_lookahead, margin_deg=a.route_margin_deg, state_scale=QM_SCALE)
 
     def _policy(self, guidance: RouteGuidance | None) -> TensorDictSequential:
         return TensorDictSequential(*([guidance] if guidance else []), self.prepare, self.actor)

@@ -7,7 +7,7 @@ which drops unsafe cells and edges whose pitch or side-slope exceed the safety l
 ``C <= delta`` of the proposition, read from the elevation map), and its weights are
 
 * ``"learned"`` -- ``d(n, m)`` of the online quasimetric between the nodes' ``qm_state`` (the method), or
-* ``"oracle"`` -- the analytic edge energy in J times ``cost_scale`` (a privileged reference), or
+* ``"oracle"`` -- the analytic edge energy (a privileged reference), or
 * ``"distance"`` -- the edge length in metres (the shortest safe route: what the graph's safety structure
   gives without any cost model; the control for what the learned d adds).
 
@@ -16,10 +16,11 @@ graph. Each step :class:`RouteGuidance` then writes, from the robot's pose,
 
 * ``route_vector`` (2): the body-frame (forward, left) offset to the route point ``lookahead`` metres ahead,
   divided by ``lookahead`` (so about unit length);
-* ``route_cost`` (1): the route's cost-to-go ``D_G(s, g)`` in quasimetric units (Proposition 1's value).
+* ``route_cost`` (1): the route's cost-to-go ``D_G(s, g)`` (Proposition 1's value), in metres of average
+  terrain (the weights are normalised to the graph's mean cost per metre).
 
 Off the graph (an unsafe cell, or one cut off from the goal) the robot is steered to the nearest node that
-reaches the goal, and its cost-to-go is that node's plus the gap at the graph's mean cost per metre.
+reaches the goal, and its cost-to-go is that node's plus the gap in metres.
 
 Example:
     >>> import torch
@@ -67,6 +68,7 @@ class _MapGraph:
         z = scenario.terrain.height_at(self.xy[:, 0], self.xy[:, 1])
         self.states = torch.tensor(np.column_stack([self.xy, z]) / state_scale, dtype=torch.float32)
         self.lengths = np.linalg.norm(self.xy[self.dst] - self.xy[self.src], axis=-1)
+        self.entered = np.bincount(self.dst, minlength=self.n) > 0  # nodes some edge leads to
 
     def matrix(self, weights: np.ndarray) -> csr_matrix:
         # csgraph reads explicit zeros as missing edges: floor the weights
@@ -78,34 +80,37 @@ class RouteGuidance(TensorDictModuleBase):
 
     Args:
         scenarios: the maps (same shape, resolution and origin), indexed by the env's map id.
-        mode: ``"learned"`` (edge weights from ``quasimetric``), ``"oracle"`` (energy x ``cost_scale``) or
+        mode: ``"learned"`` (edge weights from ``quasimetric``), ``"oracle"`` (energy) or
             ``"distance"`` (metres).
         quasimetric: a :class:`~quasinav.agent.networks.QuasimetricModel` (``mode="learned"``).
         stride: map samples per graph node.
         lookahead: metres along the route to the steering point.
         margin_deg: the graph keeps slopes, pitches and side-slopes this many degrees inside the safety
             limits (a route on the limit is violated by any tracking error).
-        cost_scale: quasimetric units per J (``mode="oracle"``; the learned d carries its own units).
         state_scale: metres per ``qm_state`` unit (:data:`~quasinav.agent.inputs.QM_SCALE`).
+
+    Costs are normalised per map to the graph's mean cost per metre, so ``route_cost`` reads in metres of
+    average terrain whatever the mode (and whatever scale the learned d drifts to): shaping and baseline see
+    the same scale in every mode, and only the relative costs of the moves differ.
     """
 
     in_keys = ["pose"]
     out_keys = ["route_vector", "route_cost"]
 
     def __init__(self, scenarios, mode: str = "learned", quasimetric=None, *, stride: int = 2,
-                 lookahead: float = 3.0, margin_deg: float = 5.0, cost_scale: float = 0.01,
-                 state_scale: float = QM_SCALE):
+                 lookahead: float = 2.0, margin_deg: float = 5.0, state_scale: float = QM_SCALE):
         super().__init__()
         if mode not in ROUTE_MODES:
             raise ValueError(f"route mode must be one of {ROUTE_MODES}, got {mode!r}")
         if mode == "learned" and quasimetric is None:
             raise ValueError("mode='learned' needs the quasimetric model")
-        if not lookahead > 0 or not cost_scale > 0:
-            raise ValueError(f"lookahead and cost_scale must be > 0, got {lookahead} and {cost_scale}")
-        if not 0 <= margin_deg < min(getattr(scenarios[0].safety, k) for k in _LIMITS):
+        if not lookahead > 0:
+            raise ValueError(f"lookahead must be > 0, got {lookahead}")
+        if not 0 <= margin_deg < min(getattr(sc.safety, k) for sc in scenarios for k in _LIMITS):
             raise ValueError(f"margin_deg must be >= 0 and below every safety limit, got {margin_deg}")
-        self.mode, self.quasimetric, self.lookahead, self.cost_scale = mode, quasimetric, lookahead, cost_scale
+        self.mode, self.quasimetric, self.lookahead = mode, quasimetric, lookahead
         self.stride, self.margin_deg = stride, margin_deg
+        self.goal_radius = scenarios[0].goal_radius
         self.graphs = [_MapGraph(sc, stride, state_scale, margin_deg) for sc in scenarios]
         t = scenarios[0].terrain
         self.origin, self.step = t.origin, t.resolution * stride
@@ -116,36 +121,46 @@ class RouteGuidance(TensorDictModuleBase):
     # ------------------------------------------------------------------ planning
     @torch.no_grad()
     def edge_weights(self, k: int) -> np.ndarray:
-        """Edge weights of map ``k`` under the current mode (quasimetric units)."""
+        """Edge weights of map ``k`` under the current mode, in metres of average terrain (see above)."""
         g = self.graphs[k]
         if self.mode == "oracle":
-            return g.energy * self.cost_scale
-        if self.mode == "distance":
-            return g.lengths
-        z = self.quasimetric.embedding.embed_state(g.states)
-        return self.quasimetric.head(z[g.src], z[g.dst]).double().numpy()
+            raw = g.energy
+        elif self.mode == "distance":
+            raw = g.lengths
+        else:
+            z = self.quasimetric.embedding.embed_state(g.states)
+            raw = self.quasimetric.head(z[g.src], z[g.dst]).double().numpy()
+        return raw * (g.lengths.sum() / max(raw.sum(), 1e-12))
 
-    def _field(self, k: int, goal_node: int, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Cost-to-go (n,), steering points (n, 2) and reaches-the-goal mask (n,) of map ``k`` to ``goal_node``."""
+    def _field(self, k: int, goal: tuple[float, float], weights: np.ndarray):
+        """Cost-to-go (n,), steering points (n, 2) and reaches-the-goal mask (n,) of map ``k`` to ``goal``.
+
+        The search starts from every node within the goal radius that an edge leads to (the nearest such
+        node if none is that close): a goal cell the tightened graph drops must not cut the goal off.
+        Routes that end within the look-ahead aim at the goal itself.
+        """
         g = self.graphs[k]
-        dist, succ = csgraph.dijkstra(g.matrix(weights).T.tocsr(), indices=goal_node, return_predecessors=True)
+        gap = np.linalg.norm(g.xy - np.asarray(goal), axis=-1)
+        if not g.entered.any():  # no edges at all: steer straight to the goal
+            return np.zeros(g.n), np.broadcast_to(np.asarray(goal), (g.n, 2)).copy(), np.zeros(g.n, bool)
+        sources = np.flatnonzero(g.entered & (gap <= self.goal_radius))
+        if not sources.size:
+            sources = [int(np.argmin(np.where(g.entered, gap, np.inf)))]
+        dist, succ, _ = csgraph.dijkstra(g.matrix(weights).T.tocsr(), indices=sources, return_predecessors=True,
+                                         min_only=True)
         ahead, arc = np.arange(g.n), np.zeros(g.n)
         for _ in range(self.max_hops):  # walk each node's route until `lookahead` metres of arc
             nxt = succ[ahead]
             move = (nxt >= 0) & (arc < self.lookahead)
             arc[move] += np.linalg.norm(g.xy[nxt[move]] - g.xy[ahead[move]], axis=-1)
             ahead = np.where(move, nxt, ahead)
-        targets = g.xy[ahead]
+        targets = np.where((succ[ahead] < 0)[:, None], np.asarray(goal), g.xy[ahead])
         reached = np.isfinite(dist)
-        if not reached.any():  # the goal is off the graph: steer straight to it
-            return np.zeros(g.n), np.broadcast_to(g.xy[goal_node], (g.n, 2)).copy(), reached
         if not reached.all():
             _, (ii, jj) = ndimage.distance_transform_edt(~reached.reshape(self.grid), return_indices=True)
             nearest = (ii * self.grid[1] + jj).ravel()
-            per_metre = weights.sum() / g.lengths.sum()
-            gap = np.linalg.norm(g.xy - g.xy[nearest], axis=-1)
             off = ~reached
-            dist[off] = dist[nearest[off]] + per_metre * gap[off]
+            dist[off] = dist[nearest[off]] + np.linalg.norm(g.xy[off] - g.xy[nearest[off]], axis=-1)
             targets[off] = g.xy[nearest[off]]
         return dist, targets, reached
 
@@ -157,14 +172,14 @@ class RouteGuidance(TensorDictModuleBase):
 
     def plan(self, map_ids: torch.Tensor, goals: torch.Tensor) -> None:
         """Plan every env's route: env ``i`` on map ``map_ids[i]`` to ``goals[i]`` (x, y)."""
-        goal_nodes = self.node_of(goals.cpu()).tolist()
+        keys = [(k, tuple(goal)) for k, goal in zip(map_ids.tolist(), goals.cpu().double().tolist())]
         weights, fields = {}, {}
-        for k, node in zip(map_ids.tolist(), goal_nodes):
-            if (k, node) not in fields:
+        for k, goal in keys:
+            if (k, goal) not in fields:
                 if k not in weights:
                     weights[k] = self.edge_weights(k)
-                fields[k, node] = self._field(k, node, weights[k])
-        chosen = [fields[k, node] for k, node in zip(map_ids.tolist(), goal_nodes)]
+                fields[k, goal] = self._field(k, goal, weights[k])
+        chosen = [fields[key] for key in keys]
         self.cost_to_go = torch.tensor(np.stack([c for c, _, _ in chosen]), dtype=torch.float32)
         self.targets = torch.tensor(np.stack([t for _, t, _ in chosen]), dtype=torch.float32)
         self.reached = np.stack([r for _, _, r in chosen])
