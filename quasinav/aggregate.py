@@ -156,14 +156,14 @@ def plot_learning_curves(runs, out: Path, key: str = "train/success_rate") -> Pa
 
 
 def plot_ablation_bars(runs, out: Path) -> Path:
-    """Bars with 95% CIs of success, energy per straight-line metre and violations per configuration."""
+    """Bars with 95% CIs of success, energy per metre of progress and violations per configuration."""
     groups = _groups(runs)
-    cols = [("success_rate", "success (%)", 100.0), ("energy_per_straight_m", "J per straight m", 1.0),
+    cols = [("success_rate", "success (%)", 100.0), ("energy_per_progress_m", "J per m of progress", 1.0),
             ("violation_rate", "violations (% steps)", 100.0)]
     fig, axes = plt.subplots(1, len(cols), figsize=(4.2 * len(cols), 3.4))
     labels = [f"{s}\n{_variant(a, b)}" for s, a, b in groups]
     for ax, (key, title, scale) in zip(axes, cols):
-        stats = [mean_ci([r["metrics"][key] * scale for r in rs]) for rs in groups.values()]
+        stats = [mean_ci([r["metrics"].get(key, np.nan) * scale for r in rs]) for rs in groups.values()]
         ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[0 if np.isnan(s[1]) else s[1] for s in stats],
                capsize=3, color="#4c72b0")
         ax.set_xticks(range(len(stats)), labels, fontsize=6, rotation=30, ha="right")
