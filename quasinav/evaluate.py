@@ -120,8 +120,8 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
     metrics = summarise(rows)
     if quasimetric is not None:
         target = option(cfg.quasimetric.target)
-        metrics["spearman_d_oracle"] = float(np.nanmean([quasimetric_spearman(quasimetric, sc, seed=k, objective=target)
-                                                         for k, sc in enumerate(scenarios[:3])]))
+        metrics["spearman_d_oracle"] = float(np.nanmean([
+            quasimetric_spearman(quasimetric, sc, seed=k, objective=target) for k, sc in enumerate(scenarios[:3])]))
     if guidance_for is not None:
         metrics["spearman_route_oracle"] = float(np.nanmean([route_cost_spearman(guidance_for(sc), sc)
                                                              for sc in scenarios[:3]]))
