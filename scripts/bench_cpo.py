@@ -19,7 +19,7 @@ import torch
 
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss
 from quasinav.safe import CPOStep, LagrangeMultiplier, episode_violation_stats
-from quasinav.safe.toy_cmdp import make_actor, make_critic, synthetic_batch
+from quasinav.validation.toy_cmdp import make_actor, make_critic, synthetic_batch
 
 
 def _minibatches(batch, size: int, gen: torch.Generator):

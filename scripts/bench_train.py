@@ -21,7 +21,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from quasinav.agent import collect_episodes
 from quasinav.config.compose import compose_config
-from quasinav.train import build, iteration_seed
+from quasinav.training.loop import build, iteration_seed
 
 PARTS = ("time/collect_s", "time/gae_s", "time/actor_s", "time/critics_s", "time/quasimetric_s")
 

@@ -1,6 +1,6 @@
 """Fit the twin's :class:`~quasinav.envs.kinematics.TwinConstants` to the PyBullet Husky, then check the fit.
 
-Trials (:mod:`quasinav.envs.calibration`, identical on both backends):
+Trials (:mod:`quasinav.validation.twin_calibration`, identical on both backends):
 
 1. climbable slope per soil: the steepest plane (bisection, 0.5 deg) up which the robot still gains half
    the commanded distance at 0.5 m/s over 8 s; ``traction_scale`` is the least-squares fit of
@@ -37,13 +37,13 @@ from scipy.optimize import minimize, minimize_scalar
 
 from quasinav.costs import EnergyConfig
 from quasinav.envs import HuskyTerrainEnv
-from quasinav.envs.analytic import plane_scenario
-from quasinav.envs.calibration import (SPEED_SCHEDULE, TURN_SCHEDULE, bisect_angle, climb_progress,
+from quasinav.terrain.analytic import plane_scenario
+from quasinav.validation.twin_calibration import (SPEED_SCHEDULE, TURN_SCHEDULE, bisect_angle, climb_progress,
                                        schedule_commands, stays_upright, step_response)
 from quasinav.envs.kinematics import TwinConstants, lag_step, traction_accel
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SOILS, soil_index
-from quasinav.reporting import write_report
+from quasinav.analysis.reports import write_report
 
 TIP_DIRECTIONS = {"tip_pitch_up_deg": 0.0, "tip_pitch_down_deg": math.pi, "tip_roll_deg": math.pi / 2}
 TIP_MU = 3.0  # friction of the tip trials: above tan(65 deg), so the parked robot tips before it slides
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
         f"{importlib.metadata.version('pybullet')}, 1 torch thread",
         f"- runtime: {pybullet_s:.0f} s of PyBullet trials, {time.time() - t0 - pybullet_s:.0f} s of twin trials",
         "- PyBullet: `HuskyTerrainEnv` defaults (120 Hz physics, 10 Hz control, 40 N m wheel cap, yaw-rate PI);"
-        " trials from `quasinav/envs/calibration.py`",
+        " trials from `quasinav/validation/twin_calibration.py`",
         "",
         "## Fitted constants",
         "",

@@ -12,7 +12,8 @@ import numpy as np
 import torch
 
 from quasinav.costs import Failure
-from quasinav.envs import HuskyTerrainEnv, save_trajectory_png
+from quasinav.envs import HuskyTerrainEnv
+from quasinav.evaluation.figures import save_scenario_figure
 
 
 def main() -> None:
@@ -32,7 +33,7 @@ def main() -> None:
     reason = Failure(int(nxt["failure_reason"][-1])).name
     outcome = "success" if bool(nxt["success"][-1]) else ("time limit" if bool(nxt["truncated"][-1]) else reason)
     title = f"random policy, {args.scenario} seed {args.seed}: {len(td)} steps, {outcome}"
-    path = save_trajectory_png(args.out, env.maps.scenarios[int(env.map_ids[0])], xy, title=title)
+    path = save_scenario_figure(env.maps.scenarios[int(env.map_ids[0])], args.out, {"trajectory": xy}, title=title)
     print(f"steps: {len(td)}  outcome: {outcome}")
     print(f"return: {float(nxt['reward'].sum()):.2f}  cost: {float(nxt['cost'].sum()):.3f}  "
           f"energy: {float(nxt['energy'].sum()):.1f} J  wheel_energy: {float(nxt['wheel_energy'].sum()):.1f} J  "

@@ -26,8 +26,8 @@ from torchrl.envs.libs.safety_gymnasium import SafetyGymnasiumEnv
 
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss
 from quasinav.safe import CPOStep, PIDLagrangeMultiplier, episode_violation_stats
-from quasinav.safe.toy_cmdp import make_actor, make_critic
-from quasinav.reporting import write_report
+from quasinav.validation.toy_cmdp import make_actor, make_critic
+from quasinav.analysis.reports import write_report
 
 TASK, EP_LEN, COST_LIMIT = "SafetyPointGoal1-v0", 1000, 25.0
 

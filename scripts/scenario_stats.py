@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from quasinav.planning import build_cost_graph, oracle_plan, straight_line_cost
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
-from quasinav.reporting import write_report
+from quasinav.analysis.reports import write_report
 
 
 def main() -> None:

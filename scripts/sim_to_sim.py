@@ -24,10 +24,10 @@ import torch
 from quasinav.costs import Failure
 from quasinav.envs import HuskyTerrainEnv
 from quasinav.envs.controllers import OraclePursuitPolicy
-from quasinav.envs.sim_to_sim import scripted_episode_metrics
+from quasinav.validation.sim_to_sim import scripted_episode_metrics
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
-from quasinav.reporting import write_report
+from quasinav.analysis.reports import write_report
 
 BACKENDS = {"pybullet": HuskyTerrainEnv, "twin": TwinTerrainEnv}
 

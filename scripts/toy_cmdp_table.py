@@ -1,6 +1,6 @@
 """Toy-CMDP table: CPO with each tightening variant over several seeds.
 
-Runs ``quasinav.safe.toy_cmdp.run_toy_cmdp`` for ``none, ucb, integral, pi, fixed`` (``fixed`` uses
+Runs ``quasinav.validation.toy_cmdp.run_toy_cmdp`` for ``none, ucb, integral, pi, fixed`` (``fixed`` uses
 the time- and seed-average of the ``pi`` margin, measured in this run) plus plain CPO with the
 omnisafe/safepo dual sign (r negated) as a regression illustration. Prints a markdown table and
 writes it to ``results/toy_cmdp.md`` with the command, machine and seeds.
@@ -22,8 +22,8 @@ import torch
 
 import quasinav.safe.dual as dual
 from quasinav.safe import make_tightener
-from quasinav.safe.toy_cmdp import ToyRun, run_toy_cmdp
-from quasinav.reporting import write_report
+from quasinav.validation.toy_cmdp import ToyRun, run_toy_cmdp
+from quasinav.analysis.reports import write_report
 
 
 def _mean_std(xs: list[float], fmt: str) -> str:
@@ -101,7 +101,7 @@ def main() -> None:
         f"Seeds: {args.seeds}; {args.iterations} iterations of {args.n_samples} one-step episodes; delta_v = {args.delta_v}; "
         f"late iterations = {args.late}..{args.iterations - 1}; wall time {elapsed:.0f} s.",
         "",
-        "One-step Gaussian CMDP of reference/safe-rl.md section 7 (quasinav/safe/toy_cmdp.py): true violation "
+        "One-step Gaussian CMDP of reference/safe-rl.md section 7 (quasinav/validation/toy_cmdp.py): true violation "
         "rate P(a0 > 1) and expected return are exact for the policy after each update. Cells are mean ± std "
         "over seeds. viol-freq: fraction of late iterations with true rate > delta_v; mean excess: mean of "
         "max(0, rate - delta_v) over late iterations; final: after the last update; margin: mean m_k. "

@@ -1,6 +1,6 @@
 """Validate the quasimetric losses, heads and planner against exact shortest-path costs D*.
 
-Trains every preset of ``quasinav.gridworld.PRESETS`` on the asymmetric-cost grid worlds
+Trains every preset of ``quasinav.validation.gridworld.PRESETS`` on the asymmetric-cost grid worlds
 (slope, mud, vortex, one-way) and the three QuasiNav scenarios' cost models sampled on a
 coarse grid, prints the tables and writes them, with the command and machine, to
 ``results/quasimetric_validation.md``.
@@ -20,8 +20,8 @@ import time
 
 import torch
 
-from quasinav.gridworld import FIELDS, PRESETS, SCENARIOS, scenario_world, validate, world_summary
-from quasinav.reporting import write_report
+from quasinav.validation.gridworld import FIELDS, PRESETS, SCENARIOS, scenario_world, validate, world_summary
+from quasinav.analysis.reports import write_report
 
 ROW_KEYS = [
     ("spearman", "Spearman D*"),

@@ -5,7 +5,7 @@ import os
 import pytest
 import torch
 
-from quasinav.checkpoint import CheckpointError, config_fingerprint, load_checkpoint, save_checkpoint
+from quasinav.training.checkpoint import CheckpointError, config_fingerprint, load_checkpoint, save_checkpoint
 
 
 def test_round_trip_keeps_tensors_and_meta(tmp_path):

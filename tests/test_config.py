@@ -72,7 +72,7 @@ def test_typo_in_an_ablation_file_fails(tmp_path):
     """A user-supplied ablation with a misspelt key must not compose silently."""
     from hydra import compose, initialize_config_dir
 
-    from quasinav._paths import config_dir
+    from quasinav.config.paths import config_dir
     from quasinav.config.schema import register_configs
 
     (tmp_path / "ablation").mkdir()

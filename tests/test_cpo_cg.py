@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from quasinav.safe import conjugate_gradient, make_fvp
-from quasinav.safe.toy_cmdp import make_actor, synthetic_batch
+from quasinav.validation.toy_cmdp import make_actor, synthetic_batch
 
 
 @pytest.fixture

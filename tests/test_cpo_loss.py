@@ -7,7 +7,7 @@ from torchrl.objectives.utils import ValueEstimators
 
 from quasinav.objectives import CPOLoss
 from quasinav.safe import flat_grad
-from quasinav.safe.toy_cmdp import make_actor, make_critic, synthetic_batch
+from quasinav.validation.toy_cmdp import make_actor, make_critic, synthetic_batch
 
 GAMMA, LMBDA, C_GAMMA, C_LMBDA = 0.9, 0.8, 0.95, 0.7
 

@@ -7,7 +7,7 @@ import torch
 
 from quasinav.objectives import CPOLoss
 from quasinav.safe import CPOStep
-from quasinav.safe.toy_cmdp import make_actor, make_critic, synthetic_batch
+from quasinav.validation.toy_cmdp import make_actor, make_critic, synthetic_batch
 
 TARGET_KL = 0.01
 

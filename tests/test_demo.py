@@ -2,7 +2,7 @@
 
 import json
 
-from quasinav.demo import main
+from quasinav.cli.demo import main
 
 TINY = ["iterations=1", "env.num_envs=2", "env.max_steps=20", "eval.episodes=1", "eval.max_steps=15",
         "quasimetric.updates_per_iter=1"]

@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from quasinav.costs import Failure
-from quasinav.envs import HuskyTerrainEnv, plane_scenario
+from quasinav.envs import HuskyTerrainEnv
+from quasinav.terrain import plane_scenario
 from quasinav.terrain import soil_index
 
 

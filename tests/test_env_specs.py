@@ -8,7 +8,8 @@ import torch
 from torchrl.envs.utils import check_env_specs
 
 from quasinav.costs import Transition
-from quasinav.envs import HuskyTerrainEnv, plane_scenario
+from quasinav.envs import HuskyTerrainEnv
+from quasinav.terrain import plane_scenario
 from quasinav.terrain import make_scenario
 
 

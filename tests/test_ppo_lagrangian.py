@@ -7,7 +7,7 @@ from torchrl.objectives.utils import ValueEstimators
 
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss
 from quasinav.safe import LagrangeMultiplier, PIDLagrangeMultiplier, flat_grad
-from quasinav.safe.toy_cmdp import make_actor, make_critic, synthetic_batch
+from quasinav.validation.toy_cmdp import make_actor, make_critic, synthetic_batch
 
 
 def test_plain_multiplier_is_projected_dual_ascent():

@@ -10,7 +10,7 @@ from scipy.sparse.csgraph import dijkstra
 from tensordict import TensorDict
 from torch import nn
 
-from quasinav.gridworld import FIELDS
+from quasinav.validation.gridworld import FIELDS
 from quasinav.planning.quasimetric_astar import (
     QuasimetricAStar,
     QuasimetricPlanner,

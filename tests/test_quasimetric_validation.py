@@ -1,7 +1,7 @@
 """Grid-world validation of the quasimetric losses and heads against exact D* (slow).
 
 Thresholds follow reference/quasimetric.md 5.6 (tests 12-15); the presets are
-``quasinav.gridworld.PRESETS``. ``scripts/validate_quasimetric.py`` prints the full table.
+``quasinav.validation.gridworld.PRESETS``. ``scripts/validate_quasimetric.py`` prints the full table.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from functools import cache
 import numpy as np
 import pytest
 
-from quasinav.gridworld import FIELDS, PRESETS, train_quasimetric, validate, world_summary
+from quasinav.validation.gridworld import FIELDS, PRESETS, train_quasimetric, validate, world_summary
 
 
 @cache

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from quasinav.aggregate import load_runs
-from quasinav.aggregate import main as aggregate_main
+from quasinav.analysis.aggregate import load_runs
+from quasinav.cli.aggregate import main as aggregate_main
 from quasinav.config.compose import compose_config
-from quasinav.metrics import (
+from quasinav.evaluation.episode_metrics import (
     Episode,
     episode_metrics,
     route_agreement,
@@ -18,8 +18,8 @@ from quasinav.metrics import (
     uphill_energy_share,
 )
 from quasinav.planning import oracle_plan
-from quasinav.run_logger import RunLogger, read_metrics
-from quasinav.stats import format_mean_ci, mean_ci
+from quasinav.training.run_logger import RunLogger, read_metrics
+from quasinav.analysis.confidence import format_mean_ci, mean_ci
 from quasinav.terrain import make_scenario
 
 

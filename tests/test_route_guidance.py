@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDict
 
 from quasinav.agent.networks import PursuitPrior, QuasimetricModel
-from quasinav.agent.route_guidance import RouteGuidance, route_cost_spearman
+from quasinav.planning.route_field import RouteGuidance, route_cost_spearman
 from quasinav.terrain import make_scenario
 
 

@@ -16,10 +16,10 @@ import pytest
 import torch
 
 from quasinav.envs import HuskyTerrainEnv
-from quasinav.envs.calibration import SPEED_SCHEDULE, climb_progress, step_response
+from quasinav.validation.twin_calibration import SPEED_SCHEDULE, climb_progress, step_response
 from quasinav.envs.controllers import OraclePursuitPolicy
 from quasinav.envs.kinematics import TwinConstants
-from quasinav.envs.sim_to_sim import scripted_episode_metrics
+from quasinav.validation.sim_to_sim import scripted_episode_metrics
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SCENARIO_NAMES, SOILS, make_scenario, soil_index
 

@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from quasinav.terrain_demo import main
+from quasinav.cli.terrain_demo import main
 
 
 def test_demo_writes_figures_and_prints_table(tmp_path, capsys):
@@ -15,5 +15,5 @@ def test_demo_writes_figures_and_prints_table(tmp_path, capsys):
 
 
 def test_demo_cli_rejects_unknown_scenario():
-    proc = subprocess.run([sys.executable, "-m", "quasinav.terrain_demo", "--scenario", "mars"], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "quasinav.cli.terrain_demo", "--scenario", "mars"], capture_output=True, text=True)
     assert proc.returncode == 2 and "invalid choice: 'mars'" in proc.stderr

@@ -7,7 +7,7 @@ import torch
 
 import quasinav.safe.dual as dual
 from quasinav.safe import NoTightening, PITightening
-from quasinav.safe.toy_cmdp import make_actor, run_toy_cmdp, sample_toy_batch
+from quasinav.validation.toy_cmdp import make_actor, run_toy_cmdp, sample_toy_batch
 
 DELTA, ITERS, LATE, SEEDS = 0.1, 100, 30, (0, 1, 2)
 

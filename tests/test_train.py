@@ -11,13 +11,13 @@ import pytest
 import torch
 from tensordict import TensorDictBase
 
-from quasinav.checkpoint import CheckpointError
+from quasinav.training.checkpoint import CheckpointError
 from quasinav.config.compose import compose_config
 from quasinav.envs.controllers import OraclePursuitPolicy
-from quasinav.evaluate import evaluate_policy, held_out_episodes
+from quasinav.evaluation.held_out import evaluate_policy, held_out_episodes
 from quasinav.planning import oracle_plan
-from quasinav.run_logger import read_metrics
-from quasinav.train import build, run
+from quasinav.training.run_logger import read_metrics
+from quasinav.training.loop import build, run
 
 SMOKE = ["experiment=smoke", "logger=csv"]
 

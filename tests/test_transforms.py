@@ -10,7 +10,8 @@ from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
-from quasinav.envs import EgocentricPatch, HuskyTerrainEnv, MapStack, plane_scenario
+from quasinav.envs import EgocentricPatch, HuskyTerrainEnv, MapStack
+from quasinav.terrain import plane_scenario
 from quasinav.terrain import SOILS, soil_index, soil_table
 from quasinav.transforms import (
     Elevation,

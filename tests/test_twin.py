@@ -10,8 +10,8 @@ from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
 from quasinav.costs import Failure
-from quasinav.envs.analytic import plane_scenario
-from quasinav.envs.calibration import climb_progress, stays_upright
+from quasinav.terrain.analytic import plane_scenario
+from quasinav.validation.twin_calibration import climb_progress, stays_upright
 from quasinav.envs.kinematics import TwinConstants, contact_attitude
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SOILS, make_scenario, soil_index

@@ -4,7 +4,7 @@ import torch
 from tensordict import TensorDict
 
 from quasinav.envs.controllers import OraclePursuitPolicy
-from quasinav.envs.sim_to_sim import scripted_episode_metrics
+from quasinav.validation.sim_to_sim import scripted_episode_metrics
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import make_scenario
 

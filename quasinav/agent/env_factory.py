@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from torchrl.envs import Compose, TransformedEnv
 
-from quasinav.agent.inputs import PolicyObservation, QuasimetricInputs
+from quasinav.transforms.agent_inputs import PolicyObservation, QuasimetricInputs
 from quasinav.envs import HuskyTerrainEnv, TwinTerrainEnv
 from quasinav.transforms import TerrainFeatures
 
-__all__ = ["make_env", "BACKENDS"]
+__all__ = ["make_env", "env_settings", "BACKENDS"]
 
 BACKENDS = {"pybullet": HuskyTerrainEnv, "twin": TwinTerrainEnv}
 
@@ -22,3 +22,12 @@ def make_env(backend: str, scenarios, num_envs: int, seed: int, *, max_steps: in
     base = BACKENDS[backend](scenarios, num_envs, seed, max_steps=max_steps, **kwargs, **settings)
     features = TerrainFeatures(base.patch_resolution)
     return TransformedEnv(base, Compose(features, PolicyObservation(), QuasimetricInputs()))
+
+
+def env_settings(env_cfg, backend: str) -> dict:
+    """Backend keyword settings from the ``env`` config node."""
+    settings = dict(control_dt=1.0 / env_cfg.control_hz, goal_bonus=env_cfg.goal_bonus,
+                    progress_weight=env_cfg.progress_weight, failure_penalty=env_cfg.failure_penalty)
+    if backend == "pybullet":
+        settings["physics_hz"] = float(env_cfg.physics_hz)
+    return settings

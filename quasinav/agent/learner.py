@@ -7,7 +7,7 @@ Algorithms (``algo.name``):
 * ``ppo_lag`` -- :class:`~quasinav.objectives.PPOLagrangianLoss` (clip PPO on the Lagrangian advantage).
 * ``ppo`` -- torchrl's ``ClipPPOLoss``, no constraint.
 
-Whatever the algorithm, ``algo.route`` (Proposition 1 in the loop, :mod:`quasinav.agent.route_guidance`),
+Whatever the algorithm, ``algo.route`` (Proposition 1 in the loop, :mod:`quasinav.planning.route_field`),
 ``algo.use_embedding``, ``algo.quasimetric_baseline`` and ``algo.shaping`` decide where the quasimetric
 enters (see :mod:`quasinav.agent.networks`); with a route, the baseline and the shaping use the route's
 cost-to-go ``route_cost`` instead of the direct ``d(s, g)``. The quasimetric is trained on
@@ -25,7 +25,7 @@ from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import ClipPPOLoss
 
-from quasinav.agent.inputs import QM_SCALE
+from quasinav.transforms.agent_inputs import QM_SCALE
 from quasinav.agent.networks import (
     Chain,
     Concat,
@@ -35,7 +35,7 @@ from quasinav.agent.networks import (
     make_actor,
     make_critic,
 )
-from quasinav.agent.route_guidance import RouteGuidance
+from quasinav.planning.route_field import RouteGuidance
 from quasinav.config.schema import option
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss, QuasimetricContrastiveLoss, QuasimetricCostLoss
 from quasinav.safe import CPOStep, LagrangeMultiplier, episode_violation_stats, make_tightener

@@ -15,7 +15,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from quasinav._paths import config_dir
+from quasinav.config.paths import config_dir
 from quasinav.config.compose import resolve_job_config
 from quasinav.config.schema import TrainConfig, register_configs, validate
 
@@ -36,8 +36,8 @@ def load_run_config(run_dir: Path, eval_overrides) -> DictConfig:
 
 def evaluate_run(run_dir, eval_overrides, out_dir) -> dict:
     """Load the run's latest checkpoint and evaluate it; writes ``eval.json`` into ``out_dir``."""
-    from quasinav.checkpoint import load_checkpoint
-    from quasinav.train import build, evaluate_learner
+    from quasinav.training.checkpoint import load_checkpoint
+    from quasinav.training.loop import build, evaluate_learner
 
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir, eval_overrides)

@@ -16,7 +16,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from quasinav._paths import config_dir
+from quasinav.config.paths import config_dir
 from quasinav.config.compose import resolve_job_config
 from quasinav.config.schema import register_configs
 
@@ -27,7 +27,7 @@ register_configs()
 
 @hydra.main(version_base="1.3", config_path=config_dir(), config_name="train")
 def main(cfg: DictConfig) -> None:
-    from quasinav.train import run  # heavy imports after Hydra has parsed the command line
+    from quasinav.training.loop import run  # heavy imports after Hydra has parsed the command line
 
     cfg = resolve_job_config(cfg)
     out_dir = cfg.resume or HydraConfig.get().runtime.output_dir

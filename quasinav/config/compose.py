@@ -6,7 +6,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from quasinav._paths import config_dir
+from quasinav.config.paths import config_dir
 from quasinav.config.schema import register_configs, validate
 
 __all__ = ["compose_config", "resolve_job_config"]

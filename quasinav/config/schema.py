@@ -201,7 +201,7 @@ class AlgoConfig:
     quasimetric_baseline: bool = True  # V(s, g) = -d(s, g) + learned residual
     shaping: bool = True  # reward + shaping_weight * (d(s, g) - d(s', g)) (quasinav.agent.networks)
     shaping_weight: float = 1.0
-    # Proposition 1 in the loop (quasinav.agent.route_guidance): plan on the map graph with the learned d as
+    # Proposition 1 in the loop (quasinav.planning.route_field): plan on the map graph with the learned d as
     # edge costs ("learned"), the true energy ("oracle", a privileged reference) or the edge length
     # ("distance", the control: the safe graph without a cost model); the policy then
     # sees the route's look-ahead point and d(s, g) becomes the route's cost-to-go

@@ -4,7 +4,6 @@ Importing this package registers the gymnasium ids ``QuasiNav/Undulating-v0``, `
 ``QuasiNav/Directional-v0``.
 """
 
-from quasinav.envs.analytic import plane_scenario
 from quasinav.envs.base import STATE_KEYS, TerrainNavEnv
 from quasinav.envs.controllers import OraclePursuitPolicy
 from quasinav.envs.gym_env import QuasiNavGymEnv, register_envs
@@ -12,10 +11,8 @@ from quasinav.envs.husky_pybullet import HuskyTerrainEnv, make_parallel_husky_en
 from quasinav.envs.husky_world import HuskyWorld, PhysicsSettings
 from quasinav.envs.kinematics import TwinConstants
 from quasinav.envs.map_stack import MapStack
-from quasinav.envs.render import plot_trajectory, save_trajectory_png, trajectory_image
 from quasinav.envs.sensing import EgocentricPatch
 from quasinav.envs.settings import EnvSettings
-from quasinav.envs.sim_to_sim import scripted_episode_metrics
 from quasinav.envs.twin import TwinTerrainEnv
 
 register_envs()
@@ -27,7 +24,6 @@ __all__ = [
     "TwinTerrainEnv",
     "TwinConstants",
     "OraclePursuitPolicy",
-    "scripted_episode_metrics",
     "make_parallel_husky_env",
     "HuskyWorld",
     "PhysicsSettings",
@@ -36,8 +32,4 @@ __all__ = [
     "EnvSettings",
     "QuasiNavGymEnv",
     "register_envs",
-    "plane_scenario",
-    "plot_trajectory",
-    "save_trajectory_png",
-    "trajectory_image",
 ]

@@ -8,7 +8,7 @@ The reward advantage is standardised, the cost advantage only centred (as for CP
 Example:
     >>> import torch
     >>> from quasinav.safe import PIDLagrangeMultiplier
-    >>> from quasinav.safe.toy_cmdp import make_actor, make_critic
+    >>> from quasinav.validation.toy_cmdp import make_actor, make_critic
     >>> loss = PPOLagrangianLoss(make_actor(3, 2, hidden=(8,)), make_critic(3), make_critic(3, "cost_value"),
     ...                          multiplier=PIDLagrangeMultiplier())
     >>> loss.set_keys(cost="unsafe")

@@ -9,7 +9,7 @@ Example:
 from .cg import CGInfo, conjugate_gradient, flat_grad, make_fvp
 from .dual import DIRECTIONS, CPODual, StepCoefficients, solve_cpo_dual, step_coefficients
 from .lagrange import LagrangeMultiplier, PIDLagrangeMultiplier
-from .stats import ViolationStats, episode_violation_stats
+from .violation_stats import ViolationStats, episode_violation_stats
 from .step import CPOStep, CPOStepInfo
 from .tightening import (
     ConstraintTightener,

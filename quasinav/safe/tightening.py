@@ -13,7 +13,7 @@ units, no rescaling). The PI margin is
 
 Example:
     >>> import torch
-    >>> from quasinav.safe.stats import ViolationStats
+    >>> from quasinav.safe.violation_stats import ViolationStats
     >>> st = ViolationStats(torch.zeros(20), rate_mean=0.05, rate_std=0.1, n_episodes=20, n_steps=2000)
     >>> t = PITightening(delta_v=0.1, eta=0.5)
     >>> round(t.update(st).margin, 4)  # 1.729 * 0.1 / sqrt(20), integral still 0
@@ -28,7 +28,7 @@ from typing import Any
 
 from scipy.stats import t as student_t
 
-from .stats import ViolationStats
+from .violation_stats import ViolationStats
 
 __all__ = [
     "Tightening",

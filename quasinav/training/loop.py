@@ -20,10 +20,11 @@ from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from quasinav.agent import Learner, collect_episodes, make_env
-from quasinav.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
+from quasinav.agent.env_factory import env_settings
+from quasinav.training.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
 from quasinav.config.schema import option
-from quasinav.evaluate import env_settings, evaluate_policy
-from quasinav.run_logger import RunLogger
+from quasinav.evaluation.held_out import evaluate_policy
+from quasinav.training.run_logger import RunLogger
 from quasinav.terrain import make_scenario
 
 __all__ = ["run", "iteration_seed", "build", "evaluate_learner", "RESUME_INSENSITIVE"]

@@ -1,6 +1,6 @@
 """Turn a sweep's run directories into results tables (mean ± 95% CI over seeds) and figures.
 
-Each run directory holds ``eval.json`` (written by :mod:`quasinav.evaluate`), ``metrics.csv`` and
+Each run directory holds ``eval.json`` (written by :mod:`quasinav.evaluation.held_out`), ``metrics.csv`` and
 ``.hydra/``; ``quasinav-aggregate --in outputs/sweeps/<name>/<time> --out results/<name>`` finds every
 ``eval.json`` below ``--in``. The seed is the unit of replication: episodes are averaged within a run
 first, then runs are summarised per (scenario, algo, ablation).
@@ -8,7 +8,6 @@ first, then runs are summarised per (scenario, algo, ablation).
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import os
@@ -16,16 +15,13 @@ import platform
 from collections import defaultdict
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from quasinav.analysis.confidence import format_mean_ci, mean_ci
+from quasinav.evaluation.figures import bars_figure, learning_curves_figure, save_figure
+from quasinav.training.run_logger import read_metrics
 
-from quasinav.run_logger import read_metrics  # noqa: E402
-from quasinav.stats import format_mean_ci, mean_ci  # noqa: E402
-
-__all__ = ["load_runs", "write_tables", "plot_learning_curves", "plot_ablation_bars", "main"]
+__all__ = ["load_runs", "write_tables", "plot_learning_curves", "plot_ablation_bars"]
 
 # (metric key in eval.json, column title, scale for display)
 TABLE_METRICS = [
@@ -127,32 +123,15 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
 
 def plot_learning_curves(runs, out: Path, key: str = "train/success_rate") -> Path:
     """Mean ± one std across seeds of ``key`` against training frames, one panel per scenario."""
-    groups = _groups(runs)
-    scenarios = sorted({k[0] for k in groups})
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 3.4), squeeze=False)
-    for ax, sc in zip(axes[0], scenarios):
-        for (s, algo, ablation), rs in groups.items():
-            if s != sc:
-                continue
-            curves = [read_metrics(Path(r["run_dir"]) / "metrics.csv").get(key, []) for r in rs]
-            curves = [c for c in curves if c]
-            if not curves:
-                continue
+    panels: dict[str, dict] = {}
+    for (sc, algo, ablation), rs in _groups(runs).items():
+        curves = [c for c in (read_metrics(Path(r["run_dir"]) / "metrics.csv").get(key, []) for r in rs) if c]
+        if curves:
             length = min(len(c) for c in curves)
-            steps = np.array([c[i][0] for i in range(length) for c in curves[:1]])
-            values = np.array([[c[i][1] for i in range(length)] for c in curves])
-            mean, std = values.mean(0), values.std(0)
-            ax.plot(steps, mean, label=_variant(algo, ablation))
-            ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
-        ax.set_title(sc)
-        ax.set_xlabel("env frames")
-        ax.set_ylabel(key)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = out / f"curves_{key.replace('/', '_')}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+            steps = np.array([step for step, _ in curves[0][:length]])
+            values = np.array([[value for _, value in c[:length]] for c in curves])
+            panels.setdefault(sc, {})[_variant(algo, ablation)] = (steps, values)
+    return save_figure(learning_curves_figure(panels, key), out / f"curves_{key.replace('/', '_')}.png")
 
 
 def plot_ablation_bars(runs, out: Path) -> Path:
@@ -160,35 +139,9 @@ def plot_ablation_bars(runs, out: Path) -> Path:
     groups = _groups(runs)
     cols = [("success_rate", "success (%)", 100.0), ("energy_per_progress_m", "J per m of progress", 1.0),
             ("violation_rate", "violations (% steps)", 100.0)]
-    fig, axes = plt.subplots(1, len(cols), figsize=(4.2 * len(cols), 3.4))
     labels = [f"{s}\n{_variant(a, b)}" for s, a, b in groups]
-    for ax, (key, title, scale) in zip(axes, cols):
-        stats = [mean_ci([r["metrics"].get(key, np.nan) * scale for r in rs]) for rs in groups.values()]
-        ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[0 if np.isnan(s[1]) else s[1] for s in stats],
-               capsize=3, color="#4c72b0")
-        ax.set_xticks(range(len(stats)), labels, fontsize=6, rotation=30, ha="right")
-        ax.set_title(title)
-    fig.tight_layout()
-    path = out / "ablation_bars.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    columns = [(title, [mean_ci([r["metrics"].get(key, np.nan) * scale for r in rs])[:2] for rs in groups.values()])
+               for key, title, scale in cols]
+    return save_figure(bars_figure(labels, columns), out / "ablation_bars.png")
 
 
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description="Aggregate a sweep's eval.json files into results tables/figures.")
-    parser.add_argument("--in", dest="inputs", type=Path, required=True, help="sweep (or runs) directory")
-    parser.add_argument("--out", type=Path, required=True, help="results directory to write")
-    parser.add_argument("--command", default=None, help="the sweep command to record in the tables")
-    args = parser.parse_args(argv)
-    runs = load_runs(args.inputs)
-    command = args.command or f"quasinav-aggregate --in {args.inputs} --out {args.out}"
-    paths = write_tables(runs, args.out, command)
-    paths += [plot_learning_curves(runs, args.out), plot_ablation_bars(runs, args.out)]
-    print((args.out / "table_ablations.md").read_text())
-    for p in paths:
-        print(f"wrote {p}")
-
-
-if __name__ == "__main__":
-    main()

@@ -1,6 +1,6 @@
 """Terrain demo: plan the grid-optimal route on each scenario, compare it with the straight route, save PNGs.
 
-Run ``quasinav-terrain-demo --out results/terrain`` (or ``python -m quasinav.terrain_demo``).
+Run ``quasinav-terrain-demo --out results/terrain`` (or ``python -m quasinav.cli.terrain_demo``).
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import argparse
 from pathlib import Path
 
 from quasinav.planning import oracle_plan, straight_line_cost
-from quasinav.plotting import save_scenario_figure
+from quasinav.evaluation.figures import save_scenario_figure
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
 
 

@@ -1,7 +1,7 @@
 """Backend-agnostic calibration experiments: the same scripted trials on any :class:`TerrainNavEnv` backend.
 
 ``make_env(scenario)`` builds a one-env backend on a scenario (e.g. ``lambda sc: HuskyTerrainEnv(sc,
-max_steps=10_000)``). Trials run on analytic planes (:func:`~quasinav.envs.analytic.plane_scenario`);
+max_steps=10_000)``). Trials run on analytic planes (:func:`~quasinav.terrain.analytic.plane_scenario`);
 friction is overridden by filling the map stack's ``friction`` field, which both backends read every step.
 ``scripts/calibrate_twin.py`` runs them on PyBullet to fit :class:`~quasinav.envs.kinematics.TwinConstants`
 and on the twin to check the fit.
@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 import torch
 from tensordict import TensorDictBase
 
-from quasinav.envs.analytic import plane_scenario
+from quasinav.terrain.analytic import plane_scenario
 from quasinav.envs.base import TerrainNavEnv
 
 __all__ = ["SPEED_SCHEDULE", "TURN_SCHEDULE", "schedule_commands", "step_response", "climb_progress",

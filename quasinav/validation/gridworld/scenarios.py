@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse.csgraph import connected_components
 
-from quasinav.gridworld.world import GridWorld
+from quasinav.validation.gridworld.world import GridWorld
 from quasinav.planning import build_cost_graph
 from quasinav.terrain import make_scenario
 

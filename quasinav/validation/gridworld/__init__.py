@@ -4,18 +4,18 @@
 random-walk data, training of the quasimetric losses and comparisons with ``D*``.
 """
 
-from quasinav.gridworld.fields import FIELDS, mud_field, one_way_field, slope_field, vortex_field
-from quasinav.gridworld.metrics import (
+from quasinav.validation.gridworld.fields import FIELDS, mud_field, one_way_field, slope_field, vortex_field
+from quasinav.validation.gridworld.metrics import (
     compare_with_ground_truth,
     greedy_rollouts,
     potential_fit_r2,
     triangle_violation,
 )
-from quasinav.gridworld.rollouts import move_actions, random_walks
-from quasinav.gridworld.scenarios import SCENARIOS, scenario_world
-from quasinav.gridworld.training import HEADS, TrainConfig, distance_table, make_head, train_quasimetric
-from quasinav.gridworld.validation import PRESETS, planner_metrics, validate, world_summary
-from quasinav.gridworld.world import GridWorld
+from quasinav.validation.gridworld.rollouts import move_actions, random_walks
+from quasinav.validation.gridworld.scenarios import SCENARIOS, scenario_world
+from quasinav.validation.gridworld.training import HEADS, TrainConfig, distance_table, make_head, train_quasimetric
+from quasinav.validation.gridworld.validation import PRESETS, planner_metrics, validate, world_summary
+from quasinav.validation.gridworld.world import GridWorld
 
 __all__ = [
     "FIELDS",

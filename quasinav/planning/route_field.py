@@ -46,7 +46,7 @@ from scipy.sparse import csgraph, csr_matrix
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from quasinav.agent.inputs import QM_SCALE
+from quasinav.transforms.agent_inputs import QM_SCALE
 from quasinav.planning import build_cost_graph
 
 __all__ = ["RouteGuidance", "ROUTE_MODES", "route_cost_spearman"]
@@ -87,7 +87,7 @@ class RouteGuidance(TensorDictModuleBase):
         lookahead: metres along the route to the steering point.
         margin_deg: the graph keeps slopes, pitches and side-slopes this many degrees inside the safety
             limits (a route on the limit is violated by any tracking error).
-        state_scale: metres per ``qm_state`` unit (:data:`~quasinav.agent.inputs.QM_SCALE`).
+        state_scale: metres per ``qm_state`` unit (:data:`~quasinav.transforms.agent_inputs.QM_SCALE`).
 
     Costs are normalised per map to the graph's mean cost per metre, so ``route_cost`` reads in metres of
     average terrain whatever the mode (and whatever scale the learned d drifts to): shaping and baseline see

@@ -31,9 +31,9 @@ from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, TanhNorm
 
 from quasinav.objectives.cpo import CPOLoss
 
-from .stats import episode_violation_stats
-from .step import CPOStep
-from .tightening import ConstraintTightener
+from quasinav.safe.violation_stats import episode_violation_stats
+from quasinav.safe.step import CPOStep
+from quasinav.safe.tightening import ConstraintTightener
 
 __all__ = ["ToyRun", "make_actor", "make_critic", "synthetic_batch", "sample_toy_batch", "run_toy_cmdp"]
 

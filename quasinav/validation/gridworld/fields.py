@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from quasinav.gridworld.world import GridWorld
+from quasinav.validation.gridworld.world import GridWorld
 
 _MOVES = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])
 

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from quasinav.terrain import Scenario, ScenarioParams, TerrainMap, soil_index
+from quasinav.terrain.map import TerrainMap
+from quasinav.terrain.scenarios import Scenario, ScenarioParams
+from quasinav.terrain.soils import soil_index
 
 __all__ = ["plane_scenario"]
 

@@ -8,9 +8,9 @@ import numpy as np
 import torch
 from scipy.stats import spearmanr
 
-from quasinav.gridworld.metrics import compare_with_ground_truth, potential_fit_r2
-from quasinav.gridworld.training import TrainConfig, train_quasimetric
-from quasinav.gridworld.world import GridWorld
+from quasinav.validation.gridworld.metrics import compare_with_ground_truth, potential_fit_r2
+from quasinav.validation.gridworld.training import TrainConfig, train_quasimetric
+from quasinav.validation.gridworld.world import GridWorld
 from quasinav.planning.quasimetric_astar import QuasimetricAStar, astar
 
 # The presets the validation table and the slow tests use (see reference/quasimetric.md 4.4).

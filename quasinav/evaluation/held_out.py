@@ -2,7 +2,7 @@
 
 Episode ``k`` of a scenario runs on map seed ``scenario.eval_map_offset + k`` (never a training map) from the
 start/goal pair drawn by ``np.random.default_rng([eval.seed, k])``, so every method and seed is evaluated
-on exactly the same episodes. Metrics: :mod:`quasinav.metrics`; the oracle is the grid-optimal route.
+on exactly the same episodes. Metrics: :mod:`quasinav.evaluation.episode_metrics`; the oracle is the grid-optimal route.
 """
 
 from __future__ import annotations
@@ -17,25 +17,16 @@ from scipy.sparse import csgraph
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
-from quasinav.agent.env_factory import make_env
-from quasinav.agent.inputs import QM_SCALE
-from quasinav.agent.route_guidance import route_cost_spearman
+from quasinav.agent.env_factory import env_settings, make_env
+from quasinav.transforms.agent_inputs import QM_SCALE
+from quasinav.planning.route_field import route_cost_spearman
 from quasinav.config.schema import option
-from quasinav.metrics import Episode, episode_metrics, spearman, summarise
+from quasinav.evaluation.episode_metrics import Episode, episode_metrics, spearman, summarise
 from quasinav.planning import build_cost_graph, oracle_plan
-from quasinav.plotting import save_scenario_figure
+from quasinav.evaluation.figures import save_scenario_figure
 from quasinav.terrain import make_scenario
 
-__all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_spearman", "env_settings"]
-
-
-def env_settings(env_cfg, backend: str) -> dict:
-    """Backend keyword settings from the ``env`` config node."""
-    settings = dict(control_dt=1.0 / env_cfg.control_hz, goal_bonus=env_cfg.goal_bonus,
-                    progress_weight=env_cfg.progress_weight, failure_penalty=env_cfg.failure_penalty)
-    if backend == "pybullet":
-        settings["physics_hz"] = float(env_cfg.physics_hz)
-    return settings
+__all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_spearman"]
 
 
 def held_out_episodes(cfg) -> list:
@@ -104,7 +95,7 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
     ``policy_for(scenario)`` returns the TensorDict policy for one episode (a learned policy ignores the
     scenario; a scripted oracle follower needs it). With ``quasimetric`` the Spearman correlation of its
     d(s, g) with the exact cost-to-go is reported too, and with ``guidance_for(scenario)`` (a planned
-    :class:`~quasinav.agent.route_guidance.RouteGuidance`) that of its route cost-to-go.
+    :class:`~quasinav.planning.route_field.RouteGuidance`) that of its route cost-to-go.
     """
     backend = backend or option(cfg.eval.backend)
     out_dir = Path(out_dir)

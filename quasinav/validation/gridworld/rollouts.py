@@ -6,7 +6,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from quasinav.gridworld.world import GridWorld
+from quasinav.validation.gridworld.world import GridWorld
 
 
 def move_actions(world: GridWorld) -> tuple[np.ndarray, int]:
@@ -25,7 +25,7 @@ def random_walks(world: GridWorld, trajectories: int, length: int, seed: int) ->
     ``state``. The walk picks an outgoing edge uniformly at every step.
 
     Examples:
-        >>> from quasinav.gridworld import FIELDS
+        >>> from quasinav.validation.gridworld import FIELDS
         >>> data = random_walks(FIELDS["slope"](4), trajectories=3, length=5, seed=0)
         >>> data.batch_size, data["observation"].shape, data["next", "cost"].shape
         (torch.Size([12]), torch.Size([12, 16]), torch.Size([12]))

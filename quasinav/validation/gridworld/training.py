@@ -10,8 +10,8 @@ import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import LossModule
 
-from quasinav.gridworld.rollouts import random_walks
-from quasinav.gridworld.world import GridWorld
+from quasinav.validation.gridworld.rollouts import random_walks
+from quasinav.validation.gridworld.world import GridWorld
 from quasinav.objectives import QuasimetricContrastiveLoss, QuasimetricCostLoss
 from quasinav.quasimetrics import (
     AsymmetricNormHead,

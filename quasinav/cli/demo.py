@@ -23,9 +23,9 @@ from torchrl.envs.utils import RandomPolicy
 from quasinav.config.compose import compose_config
 from quasinav.costs import RobotConstants
 from quasinav.envs import EnvSettings
-from quasinav.evaluate import evaluate_policy
-from quasinav.reporting import machine_description, write_report
-from quasinav.train import run
+from quasinav.evaluation.held_out import evaluate_policy
+from quasinav.analysis.reports import machine_description, write_report
+from quasinav.training.loop import run
 
 ROWS = [
     ("success_rate", "success (goal reached within the safety limit)", 100.0, "%"),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import pearsonr, spearmanr
 
-from quasinav.gridworld.world import GridWorld
+from quasinav.validation.gridworld.world import GridWorld
 
 
 def potential_fit_r2(table: np.ndarray) -> float:

@@ -1,0 +1,1 @@
+"""Results analysis: aggregation of runs into tables, confidence intervals and markdown reports."""

@@ -1,0 +1,1 @@
+"""Training: the loop (:func:`~quasinav.training.loop.run`), atomic checkpoints and the run logger."""
