@@ -9,7 +9,6 @@ first, then runs are summarised per (scenario, algo, ablation).
 from __future__ import annotations
 
 import csv
-import json
 import os
 import platform
 from collections import defaultdict
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from quasinav.analysis.confidence import format_mean_ci, mean_ci
+from quasinav.evaluation.records import read_json
 from quasinav.evaluation.figures import bars_figure, learning_curves_figure, save_figure
 from quasinav.training.run_logger import read_metrics
 
@@ -46,7 +46,7 @@ def load_runs(root) -> list[dict]:
     for path in sorted(Path(root).rglob("eval.json")):
         if not (path.parent / "metrics.csv").exists():
             continue
-        record = json.loads(path.read_text())
+        record = read_json(path)
         record["run_dir"] = str(path.parent)
         runs.append(record)
     if not runs:

@@ -9,7 +9,6 @@ the learned policy and of a uniformly random policy on the very same terrains an
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
@@ -24,6 +23,7 @@ from quasinav.config.compose import compose_config
 from quasinav.costs import RobotConstants
 from quasinav.envs import EnvSettings
 from quasinav.evaluation.held_out import evaluate_policy
+from quasinav.evaluation.records import write_json
 from quasinav.analysis.reports import machine_description, write_report
 from quasinav.training.loop import run
 
@@ -87,8 +87,8 @@ def main(argv=None) -> None:
             "# The main job", "", f"- command: `{command}`",
             f"- date: {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, wall time {time.perf_counter() - start:.0f} s",
             f"- machine: {machine_description()}", "", heading, "", "```", format_table(learned, random), "```"])
-    (args.out / "summary.json").write_text(json.dumps(dict(learned=learned["metrics"], random=random["metrics"],
-                                                           frames=result["frames"]), indent=2))
+    write_json(args.out / "summary.json", dict(learned=learned["metrics"], random=random["metrics"],
+                                               frames=result["frames"]))
 
 
 if __name__ == "__main__":

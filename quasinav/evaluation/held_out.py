@@ -8,7 +8,6 @@ on exactly the same episodes. Metrics: :mod:`quasinav.evaluation.episode_metrics
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +23,7 @@ from quasinav.config.schema import option
 from quasinav.evaluation.episode_metrics import Episode, episode_metrics, spearman, summarise
 from quasinav.planning import build_cost_graph, oracle_plan
 from quasinav.evaluation.figures import save_scenario_figure
+from quasinav.evaluation.records import write_json
 from quasinav.terrain import make_scenario
 
 __all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_spearman"]
@@ -120,5 +120,5 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
     record = dict(scenario=option(cfg.scenario.name), algo=option(cfg.algo.name), ablation=cfg.ablation,
                   seed=int(cfg.seed), experiment=cfg.experiment, backend=backend, episodes=len(rows),
                   frames=int(frames), metrics=metrics, per_episode=rows, figure=str(figure))
-    (out_dir / "eval.json").write_text(json.dumps(record, indent=2))
+    write_json(out_dir / "eval.json", record)
     return record
