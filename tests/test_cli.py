@@ -28,7 +28,7 @@ def test_train_then_eval_then_aggregate(tmp_path):
     evals = list((run_dir / "eval").rglob("eval.json"))
     assert len(evals) == 1 and json.loads(evals[0].read_text())["backend"] == "pybullet"
     assert "success_rate" in proc.stdout
-    _run(["quasinav.analysis.aggregate", "--in", str(run_dir), "--out", str(tmp_path / "results")], tmp_path)
+    _run(["quasinav.cli.aggregate", "--in", str(run_dir), "--out", str(tmp_path / "results")], tmp_path)
     assert "quasinav" in (tmp_path / "results" / "table_methods.md").read_text()
 
 
