@@ -4,8 +4,8 @@ defaults:
   - _self_
   - scenario: hill
   - env: twin
+  - tightening: pi  # before algo: the baselines' algo files override it
   - algo: quasinav
-  - tightening: pi
   - quasimetric: iqe
   - ablation: full
   - logger: csv

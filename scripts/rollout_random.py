@@ -14,11 +14,12 @@ import torch
 from quasinav.costs import Failure
 from quasinav.envs import HuskyTerrainEnv
 from quasinav.evaluation.figures import save_scenario_figure
+from quasinav.terrain import SCENARIO_NAMES
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="hill", choices=["undulating", "hill", "directional"])
+    parser.add_argument("--scenario", default="hill", choices=SCENARIO_NAMES)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--out", type=Path, default=Path("results/random_rollout.png"))

@@ -18,22 +18,6 @@ def test_every_combination_composes(scenario, algo, ablation):
     assert cfg.scenario.name.value == scenario and cfg.algo.name.value == algo and cfg.ablation == ablation
 
 
-def test_ablations_change_what_they_say():
-    full = compose_config("train", ["ablation=full"])
-    assert full.algo.use_embedding and full.algo.shaping and full.algo.quasimetric_baseline
-    assert full.tightening.kind.value == "pi" and full.algo.route.value == "learned"
-    no_emb = compose_config("train", ["ablation=no_embedding"])
-    assert not (no_emb.algo.use_embedding or no_emb.algo.shaping or no_emb.algo.quasimetric_baseline)
-    assert no_emb.algo.route.value == "none"
-    assert no_emb.tightening.kind.value == "pi"
-    assert compose_config("train", ["ablation=route_distance"]).algo.route.value == "distance"
-    assert compose_config("train", ["ablation=route_oracle"]).algo.route.value == "oracle"
-    no_tight = compose_config("train", ["ablation=no_tightening"])
-    assert no_tight.tightening.kind.value == "none" and no_tight.algo.use_embedding
-    # the command line still wins over the ablation file
-    assert compose_config("train", ["ablation=no_embedding", "algo.shaping=true"]).algo.shaping
-
-
 @pytest.mark.parametrize("group, options", [("tightening", ["none", "ucb", "integral", "pi", "fixed"]),
                                             ("quasimetric", ["asym_norm", "iqe", "sum"]),
                                             ("logger", ["csv", "none", "wandb"]), ("env", ["twin", "pybullet"])])

@@ -157,9 +157,9 @@ def test_shaping_pays_progress_on_the_route_cost_and_nothing_for_standing_still(
     for td in (batch, still):
         learner._prepare(td)
     progress = batch["route_cost"] - batch["next", "route_cost"]
-    torch.testing.assert_close(batch["next", "reward"], batch["next", "env_reward"] + 2.0 * progress)
+    torch.testing.assert_close(batch["next", "shaped_reward"], batch["next", "reward"] + 2.0 * progress)
     assert progress.abs().sum() > 0
-    torch.testing.assert_close(still["next", "reward"], still["next", "env_reward"])
+    torch.testing.assert_close(still["next", "shaped_reward"], still["next", "reward"])
 
 
 def test_deployment_chain_acts_like_the_deterministic_torchrl_policy():

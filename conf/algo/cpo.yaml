@@ -1,4 +1,8 @@
-# Plain CPO on the same features, no quasimetric.
+# Plain CPO (Achiam et al., 2017) on the same features: no quasimetric, no route, and the raw limit (no adaptive
+# tightening; add tightening=<kind> to give it one).
+defaults:
+  - _self_
+  - override /tightening@_global_.tightening: none
 name: cpo
 gamma: 0.99
 gae_lambda: 0.95

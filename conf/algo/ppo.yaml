@@ -1,4 +1,7 @@
-# Unconstrained PPO ("just RL"), same observation.
+# Unconstrained PPO ("just RL"), same observation; it has no constraint, so tightening is none (and must be).
+defaults:
+  - _self_
+  - override /tightening@_global_.tightening: none
 name: ppo
 gamma: 0.99
 gae_lambda: 0.95

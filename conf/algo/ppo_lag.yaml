@@ -1,4 +1,8 @@
-# PPO-Lagrangian: first-order constrained baseline.
+# PPO-Lagrangian: first-order constrained baseline, on the raw limit (add tightening=<kind> to tighten it as
+# CPO's is).
+defaults:
+  - _self_
+  - override /tightening@_global_.tightening: none
 name: ppo_lag
 gamma: 0.99
 gae_lambda: 0.95

@@ -2,4 +2,4 @@ kind: pi
 alpha: 0.05
 eta: 0.5
 m_max: null
-fixed_margin: 0.01
+margin: 0.01

@@ -1,8 +1,8 @@
-"""The QuasiNav agent: env assembly, networks, the learner and episode collection."""
+"""The QuasiNav agent: env assembly, networks, the learner's parts (:mod:`~quasinav.agent.algorithms`, critic and
+quasimetric updates), episode collection and the lean deployment modules."""
 
 from quasinav.agent.collect import collect_episodes
-from quasinav.agent.env_factory import BACKENDS, make_env
-from quasinav.transforms.agent_inputs import PolicyObservation, QuasimetricInputs
+from quasinav.agent.env_factory import BACKENDS, env_settings, make_env
 from quasinav.agent.learner import Learner
 
-__all__ = ["collect_episodes", "BACKENDS", "make_env", "PolicyObservation", "QuasimetricInputs", "Learner"]
+__all__ = ["collect_episodes", "BACKENDS", "env_settings", "make_env", "Learner"]

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from torchrl.envs import Compose, TransformedEnv
 
-from quasinav.transforms.agent_inputs import PolicyObservation, QuasimetricInputs
-from quasinav.envs import HuskyTerrainEnv, TwinTerrainEnv
+import quasinav.envs
 from quasinav.transforms import TerrainFeatures
+from quasinav.transforms.agent_inputs import PolicyObservation, QuasimetricInputs
 
 __all__ = ["make_env", "env_settings", "BACKENDS"]
 
-BACKENDS = {"pybullet": HuskyTerrainEnv, "twin": TwinTerrainEnv}
+# backend name -> env class name in quasinav.envs (looked up when used, so the twin never imports PyBullet)
+BACKENDS = {"pybullet": "HuskyTerrainEnv", "twin": "TwinTerrainEnv"}
 
 
 def make_env(backend: str, scenarios, num_envs: int, seed: int, *, max_steps: int, device: str = "cpu",
@@ -19,7 +20,8 @@ def make_env(backend: str, scenarios, num_envs: int, seed: int, *, max_steps: in
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; expected one of {sorted(BACKENDS)}")
     kwargs = dict(device=device) if backend == "twin" else {}
-    base = BACKENDS[backend](scenarios, num_envs, seed, max_steps=max_steps, **kwargs, **settings)
+    env_class = getattr(quasinav.envs, BACKENDS[backend])
+    base = env_class(scenarios, num_envs, seed, max_steps=max_steps, **kwargs, **settings)
     features = TerrainFeatures(base.patch_resolution)
     return TransformedEnv(base, Compose(features, PolicyObservation(), QuasimetricInputs()))
 

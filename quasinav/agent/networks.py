@@ -20,21 +20,11 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
 from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal, ValueOperator
 
-from quasinav.quasimetrics import AsymmetricNormHead, IQEHead, StateActionEmbedding, SumHead
+from quasinav.agent.modules import LeanModule
+from quasinav.quasimetrics import StateActionEmbedding, make_head
 
-__all__ = ["Chain", "Concat", "DeterministicAction", "LeanModule", "PursuitPrior", "QuasimetricModel",
-           "QuasimetricFeatures", "ResidualQuasimetricValue", "make_actor", "make_critic", "make_head"]
-
-
-def make_head(name: str, dim: int, components: int):
-    """The quasimetric head by config name: ``asym_norm`` (the paper's d_H), ``iqe`` or ``sum`` (d_H + IQE)."""
-    if name == "asym_norm":
-        return AsymmetricNormHead(dim)
-    if name == "iqe":
-        return IQEHead(dim, components=components)
-    if name == "sum":
-        return SumHead(AsymmetricNormHead(dim), IQEHead(dim, components=components))
-    raise ValueError(f"unknown quasimetric head {name!r}; expected asym_norm, iqe or sum")
+__all__ = ["PursuitPrior", "QuasimetricModel", "QuasimetricFeatures", "ResidualQuasimetricValue", "make_actor",
+           "make_critic"]
 
 
 class QuasimetricModel(nn.Module):
@@ -135,68 +125,3 @@ def make_critic(in_key: str, in_dim: int, hidden: int, out_key: str, distance_ke
                                 out_keys=[out_key])
     net = MLP(in_features=in_dim, out_features=1, num_cells=[hidden, hidden], activation_class=nn.Tanh)
     return ValueOperator(net, in_keys=[in_key], out_keys=[out_key])
-
-
-class LeanModule(TensorDictModuleBase):
-    """``out_keys = module(*in_keys)`` on a TensorDict: a TensorDictModule without its per-call overhead.
-
-    tensordict 0.14's ``TensorDictModule`` passes every output through ``TensorDict.from_any``, which asks
-    ``importlib`` whether pandas is installed on each call: 0.14 ms of a 0.15 ms call at batch 1 (measured),
-    the largest single cost of acting at batch 1.
-    """
-
-    def __init__(self, module: nn.Module, in_keys: list[str], out_keys: list[str]):
-        super().__init__()
-        self.module, self.in_keys, self.out_keys = module, list(in_keys), list(out_keys)
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        outputs = self.module(*(tensordict.get(k) for k in self.in_keys))
-        for key, value in zip(self.out_keys, outputs if isinstance(outputs, tuple) else (outputs,), strict=True):
-            tensordict.set(key, value)
-        return tensordict
-
-
-class Chain(TensorDictModuleBase):
-    """Run TensorDict modules in order on one TensorDict (``TensorDictSequential`` without its key
-    bookkeeping, which costs about 0.7 ms per call at batch 1)."""
-
-    def __init__(self, *modules: TensorDictModuleBase):
-        super().__init__()
-        self.steps = nn.ModuleList(modules)
-        self.in_keys = list(dict.fromkeys(k for m in modules for k in m.in_keys))
-        self.out_keys = list(dict.fromkeys(k for m in modules for k in m.out_keys))
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        for module in self.steps:
-            tensordict = module(tensordict)
-        return tensordict
-
-
-class DeterministicAction(TensorDictModuleBase):
-    """The Tanh-Normal actor's deterministic action ``low + (high - low) (tanh(loc) + 1) / 2`` written to
-    ``action``, without building the distribution: the deployment path (same action as
-    :func:`make_actor`'s actor under ``ExplorationType.DETERMINISTIC``)."""
-
-    def __init__(self, actor: ProbabilisticActor, low: torch.Tensor, high: torch.Tensor):
-        super().__init__()
-        self.params = actor.module[0]  # the LeanModule writing loc and scale
-        self.in_keys, self.out_keys = list(self.params.in_keys), ["action"]
-        self.register_buffer("low", low.float())
-        self.register_buffer("high", high.float())
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        loc = self.params(tensordict).get("loc")
-        tensordict.set("action", self.low + (self.high - self.low) * (torch.tanh(loc) + 1) / 2)
-        return tensordict
-
-
-class Concat(TensorDictModuleBase):
-    """Concatenate ``in_keys`` along the last dim into ``out_key``."""
-
-    def __init__(self, in_keys: list[str], out_key: str):
-        super().__init__()
-        self.in_keys, self.out_keys = list(in_keys), [out_key]
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        tensordict.set(self.out_keys[0], torch.cat([tensordict.get(k) for k in self.in_keys], dim=-1))
-        return tensordict

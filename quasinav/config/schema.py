@@ -15,38 +15,31 @@ from typing import Any, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from quasinav.agent.algorithms import ALGORITHMS
+from quasinav.agent.env_factory import BACKENDS
+from quasinav.planning.route_field import ROUTE_MODES
+from quasinav.quasimetrics import HEADS
+from quasinav.safe import TIGHTENERS
+from quasinav.terrain import SCENARIO_NAMES
+
 __all__ = ["TrainConfig", "EvalConfig", "EvalRunConfig", "option", "validate", "register_configs"]
 
 
-class ScenarioName(Enum):
-    undulating = "undulating"
-    hill = "hill"
-    directional = "directional"
+def _choices(name: str, names) -> type[Enum]:
+    """An Enum of the registry's ``names``: the config choices, so a typo fails inside ``compose``."""
+    return Enum(name, {n: n for n in names})
 
 
-class Backend(Enum):
-    pybullet = "pybullet"
-    twin = "twin"
+# every choice below is derived from its registry: adding a scenario, backend, algorithm or head there (plus its
+# conf/ file) is all it takes
+ScenarioName = _choices("ScenarioName", SCENARIO_NAMES)
+Backend = _choices("Backend", BACKENDS)
+AlgoName = _choices("AlgoName", ALGORITHMS)
+HeadName = _choices("HeadName", HEADS)
+TighteningKind = _choices("TighteningKind", TIGHTENERS)
 
 
-class AlgoName(Enum):
-    quasinav = "quasinav"
-    cpo = "cpo"
-    ppo_lag = "ppo_lag"
-    ppo = "ppo"
-
-
-class HeadName(Enum):
-    asym_norm = "asym_norm"
-    iqe = "iqe"
-    sum = "sum"
-
-
-class RouteMode(Enum):
-    none = "none"
-    learned = "learned"
-    oracle = "oracle"
-    distance = "distance"
+RouteMode = _choices("RouteMode", ("none", *ROUTE_MODES))
 
 
 class QuasimetricTarget(Enum):
@@ -57,14 +50,6 @@ class QuasimetricTarget(Enum):
 class EmbeddingLoss(Enum):
     cost = "cost"
     contrastive = "contrastive"
-
-
-class TighteningKind(Enum):
-    none = "none"
-    ucb = "ucb"
-    integral = "integral"
-    pi = "pi"
-    fixed = "fixed"
 
 
 class LoggerBackend(Enum):
@@ -138,14 +123,14 @@ class TighteningConfig:
     alpha: float = 0.05  # UCB level: margin term t_{n-1, 1-alpha} * s / sqrt(n)
     eta: float = 0.5  # integral gain (rate units per update)
     m_max: Optional[float] = None  # margin cap, < algo.cost_limit; None: half the cost limit
-    fixed_margin: float = 0.01  # the "fixed" variant's constant margin, < algo.cost_limit
+    margin: float = 0.01  # the "fixed" variant's constant margin, < algo.cost_limit
 
     def __post_init__(self):
         _open_unit("tightening.alpha", self.alpha)
         _non_negative("tightening.eta", self.eta)
         if self.m_max is not None:
             _non_negative("tightening.m_max", self.m_max)
-        _non_negative("tightening.fixed_margin", self.fixed_margin)
+        _non_negative("tightening.margin", self.margin)
 
 
 @dataclass
@@ -280,10 +265,13 @@ class TrainConfig:
         limit = self.algo.cost_limit
         if self.tightening.m_max is not None and not self.tightening.m_max < limit:
             raise ValueError(f"tightening.m_max ({self.tightening.m_max}) must be < algo.cost_limit ({limit})")
-        if not self.tightening.fixed_margin < limit:
-            raise ValueError(f"tightening.fixed_margin ({self.tightening.fixed_margin}) must be < algo.cost_limit ({limit})")
+        if not self.tightening.margin < limit:
+            raise ValueError(f"tightening.margin ({self.tightening.margin}) must be < algo.cost_limit ({limit})")
         _positive("iterations", self.iterations)
         _positive("checkpoint_every", self.checkpoint_every)
+        if self.ablation == "no_tightening" and self.tightening.kind.name != "none":
+            raise ValueError(f"ablation=no_tightening is tightening=none; it cannot be combined with "
+                             f"tightening={self.tightening.kind.name}")
 
 
 @dataclass

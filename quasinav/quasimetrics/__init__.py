@@ -7,7 +7,7 @@ Every head maps two ``(..., dim)`` embeddings to distances ``(...)`` and has ``p
 * :class:`MRNHead`: Metric Residual Network, fixed p = 1 variant;
 * :class:`SumHead`: sum of heads, e.g. ``d_H + IQE``.
 
-:class:`StateActionEmbedding` gives ``psi(s)`` and ``e(s, a) = T(psi(s), a)``.
+Heads by name: :data:`HEADS` / :func:`make_head`. :class:`StateActionEmbedding` gives ``psi(s)`` and ``e(s, a) = T(psi(s), a)``.
 """
 
 from quasinav.quasimetrics.asymmetric_norm import AsymmetricNormHead
@@ -16,9 +16,12 @@ from quasinav.quasimetrics.embedding import StateActionEmbedding, latent_dynamic
 from quasinav.quasimetrics.iqe import IQEHead, interval_union_length
 from quasinav.quasimetrics.mrn import MRNHead
 from quasinav.quasimetrics.negatives import negative_indices
+from quasinav.quasimetrics.registry import HEADS, make_head
 from quasinav.quasimetrics.sum_head import SumHead
 
 __all__ = [
+    "HEADS",
+    "make_head",
     "AsymmetricNormHead",
     "IQEHead",
     "MRNHead",

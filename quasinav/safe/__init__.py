@@ -16,6 +16,7 @@ from .tightening import (
     FixedTightening,
     IntegralTightening,
     NoTightening,
+    TIGHTENERS,
     PITightening,
     Tightening,
     UCBTightening,
@@ -46,4 +47,5 @@ __all__ = [
     "Tightening",
     "UCBTightening",
     "make_tightener",
+    "TIGHTENERS",
 ]

@@ -39,6 +39,7 @@ __all__ = [
     "UCBTightening",
     "IntegralTightening",
     "make_tightener",
+    "TIGHTENERS",
 ]
 
 
@@ -64,7 +65,15 @@ def _check_fraction(name: str, value: float, lo_open: bool = True) -> float:
 
 
 class ConstraintTightener:
-    """Base class: no margin. Subclasses override :meth:`_margin` and the state hooks."""
+    """Base class: no margin. Subclasses override :meth:`_margin` and the state hooks, and name the keyword
+    arguments a config may set in ``config_keys`` (what :meth:`from_settings` passes on)."""
+
+    config_keys: tuple[str, ...] = ()
+
+    @classmethod
+    def from_settings(cls, delta_v: float, settings) -> ConstraintTightener:
+        """Build from a mapping (e.g. the ``tightening`` config node) holding at least :attr:`config_keys`."""
+        return cls(delta_v, **{key: settings[key] for key in cls.config_keys})
 
     def __init__(self, delta_v: float):
         self.delta_v = _check_fraction("delta_v", delta_v)
@@ -101,6 +110,8 @@ class NoTightening(ConstraintTightener):
 class FixedTightening(ConstraintTightener):
     """A constant margin (e.g. the time-average of a PI run's margin)."""
 
+    config_keys = ("margin",)
+
     def __init__(self, delta_v: float, margin: float):
         super().__init__(delta_v)
         margin = float(margin)
@@ -123,6 +134,8 @@ class PITightening(ConstraintTightener):
         m_max: cap on the margin and on the integral, in [0, delta_v); default ``delta_v / 2``.
         n_min: with fewer episodes (and a UCB term) the margin is ``m_max``.
     """
+
+    config_keys = ("alpha", "eta", "m_max")
 
     def __init__(
         self,
@@ -177,6 +190,8 @@ class PITightening(ConstraintTightener):
 class UCBTightening(PITightening):
     """Statistical margin only (Def. 1): ``PITightening`` with ``eta = 0``."""
 
+    config_keys = ("alpha", "m_max")
+
     def __init__(self, delta_v: float, *, alpha: float = 0.05, m_max: float | None = None, n_min: int = 10):
         super().__init__(delta_v, alpha=alpha, eta=0.0, m_max=m_max, n_min=n_min)
 
@@ -184,11 +199,14 @@ class UCBTightening(PITightening):
 class IntegralTightening(PITightening):
     """Violation-feedback margin only (Def. 2): ``PITightening`` without the UCB term."""
 
+    config_keys = ("eta", "m_max")
+
     def __init__(self, delta_v: float, *, eta: float = 0.5, m_max: float | None = None):
         super().__init__(delta_v, alpha=None, eta=eta, m_max=m_max)
 
 
-_KINDS = {
+# the registry from which the ``tightening`` config choices are derived
+TIGHTENERS: dict[str, type[ConstraintTightener]] = {
     "none": NoTightening,
     "ucb": UCBTightening,
     "integral": IntegralTightening,
@@ -197,13 +215,18 @@ _KINDS = {
 }
 
 
-def make_tightener(kind: str, delta_v: float, **kwargs: Any) -> ConstraintTightener:
-    """Build a tightener by name: one of ``none, ucb, integral, pi, fixed`` (``fixed`` needs ``margin``).
+def make_tightener(kind: str, delta_v: float, settings=None, **kwargs: Any) -> ConstraintTightener:
+    """Build a tightener by name (a key of :data:`TIGHTENERS`), from keyword arguments or from a ``settings``
+    mapping such as the ``tightening`` config node (only the class's :attr:`~ConstraintTightener.config_keys`
+    are read from it).
 
     Example:
         >>> type(make_tightener("pi", 0.1)).__name__
         'PITightening'
+        >>> make_tightener("fixed", 0.1, {"margin": 0.02, "alpha": 0.05}).margin
+        0.02
     """
-    if kind not in _KINDS:
-        raise ValueError(f"kind must be one of {sorted(_KINDS)}, got {kind!r}")
-    return _KINDS[kind](delta_v, **kwargs)
+    if kind not in TIGHTENERS:
+        raise ValueError(f"unknown tightening kind {kind!r}; expected one of {sorted(TIGHTENERS)}")
+    cls = TIGHTENERS[kind]
+    return cls.from_settings(delta_v, settings) if settings is not None else cls(delta_v, **kwargs)

@@ -49,7 +49,8 @@ def build(cfg):
                    device=cfg.env.device, random_start_goal=True, **env_settings(cfg.env, backend))
     space = env.action_spec.space
     obs_dim = env.observation_spec["observation"].shape[-1]
-    learner = Learner(cfg, obs_dim, space.low[0].cpu(), space.high[0].cpu(), scenarios)
+    learner = Learner(cfg.algo, cfg.tightening, cfg.quasimetric, obs_dim, space.low[0].cpu(), space.high[0].cpu(),
+                      scenarios)
     return env, learner
 
 
@@ -63,11 +64,10 @@ def _episode_metrics(batch, mask) -> dict[str, float]:
     last = mask.sum(1) - 1
     rows = torch.arange(mask.shape[0])
     nxt = batch["next"]
-    reward_key = "env_reward" if "env_reward" in nxt.keys() else "reward"
     m = mask.float()
     per_env = lambda key: (nxt[key].squeeze(-1) * m).sum(1)  # noqa: E731
     return {
-        "train/episode_return": float(per_env(reward_key).mean()),
+        "train/episode_return": float(per_env("reward").mean()),
         "train/success_rate": float(nxt["success"].squeeze(-1)[rows, last].float().mean()),
         "train/violation_rate": float(per_env("unsafe").sum() / m.sum()),
         "train/episode_energy_J": float(per_env("energy").mean()),

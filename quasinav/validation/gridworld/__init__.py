@@ -13,21 +13,19 @@ from quasinav.validation.gridworld.metrics import (
 )
 from quasinav.validation.gridworld.rollouts import move_actions, random_walks
 from quasinav.validation.gridworld.scenarios import SCENARIOS, scenario_world
-from quasinav.validation.gridworld.training import HEADS, TrainConfig, distance_table, make_head, train_quasimetric
+from quasinav.validation.gridworld.training import GridTrainConfig, distance_table, train_quasimetric
 from quasinav.validation.gridworld.validation import PRESETS, planner_metrics, validate, world_summary
 from quasinav.validation.gridworld.world import GridWorld
 
 __all__ = [
     "FIELDS",
     "GridWorld",
-    "HEADS",
     "PRESETS",
     "SCENARIOS",
-    "TrainConfig",
+    "GridTrainConfig",
     "compare_with_ground_truth",
     "distance_table",
     "greedy_rollouts",
-    "make_head",
     "move_actions",
     "mud_field",
     "one_way_field",

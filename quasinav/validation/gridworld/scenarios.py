@@ -7,9 +7,9 @@ from scipy.sparse.csgraph import connected_components
 
 from quasinav.validation.gridworld.world import GridWorld
 from quasinav.planning import build_cost_graph
-from quasinav.terrain import make_scenario
+from quasinav.terrain import SCENARIO_NAMES, make_scenario
 
-SCENARIOS = ("undulating", "hill", "directional")
+SCENARIOS = SCENARIO_NAMES
 
 
 def scenario_world(

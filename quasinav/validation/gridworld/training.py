@@ -13,33 +13,10 @@ from torchrl.objectives import LossModule
 from quasinav.validation.gridworld.rollouts import random_walks
 from quasinav.validation.gridworld.world import GridWorld
 from quasinav.objectives import QuasimetricContrastiveLoss, QuasimetricCostLoss
-from quasinav.quasimetrics import (
-    AsymmetricNormHead,
-    IQEHead,
-    MRNHead,
-    QuasimetricHead,
-    StateActionEmbedding,
-    SumHead,
-)
-
-HEADS = ("asym_norm", "iqe", "mrn", "asym_norm+iqe")
-
-
-def make_head(name: str, dim: int, components: int) -> QuasimetricHead:
-    """A head by name: one of :data:`HEADS`."""
-    if name == "asym_norm":
-        return AsymmetricNormHead(dim)
-    if name == "iqe":
-        return IQEHead(dim, components=components)
-    if name == "mrn":
-        return MRNHead(dim)
-    if name == "asym_norm+iqe":
-        return SumHead(AsymmetricNormHead(dim), IQEHead(dim, components=components))
-    raise ValueError(f"unknown head {name!r}, expected one of {HEADS}")
-
+from quasinav.quasimetrics import StateActionEmbedding, make_head
 
 @dataclass(frozen=True)
-class TrainConfig:
+class GridTrainConfig:
     """Training setup for one (loss, head) pair on one world.
 
     ``offset`` of the cost loss is ``offset_scale * mean observed cost * 2 sqrt(N)`` (about
@@ -65,7 +42,7 @@ class TrainConfig:
     seed: int = 0
 
 
-def make_loss(config: TrainConfig, world: GridWorld, data) -> LossModule:
+def make_loss(config: GridTrainConfig, world: GridWorld, data) -> LossModule:
     """The loss module of ``config`` for one-hot observations of ``world``."""
     num_actions = data["action"].shape[-1]
     embedding = StateActionEmbedding(
@@ -87,7 +64,7 @@ def make_loss(config: TrainConfig, world: GridWorld, data) -> LossModule:
     raise ValueError(f"loss must be 'cost' or 'paper', got {config.loss!r}")
 
 
-def train_quasimetric(world: GridWorld, config: TrainConfig) -> tuple[LossModule, np.ndarray]:
+def train_quasimetric(world: GridWorld, config: GridTrainConfig) -> tuple[LossModule, np.ndarray]:
     """Train on random walks of ``world``; return the loss module and the table ``d(psi(i), psi(j))``.
 
     Deterministic for a given ``config.seed`` (single-threaded torch).

@@ -9,16 +9,16 @@ import torch
 from scipy.stats import spearmanr
 
 from quasinav.validation.gridworld.metrics import compare_with_ground_truth, potential_fit_r2
-from quasinav.validation.gridworld.training import TrainConfig, train_quasimetric
+from quasinav.validation.gridworld.training import GridTrainConfig, train_quasimetric
 from quasinav.validation.gridworld.world import GridWorld
 from quasinav.planning.quasimetric_astar import QuasimetricAStar, astar
 
 # The presets the validation table and the slow tests use (see reference/quasimetric.md 4.4).
-PRESETS: dict[str, TrainConfig] = {
-    "paper/asym_norm": TrainConfig(loss="paper", head="asym_norm", lr=1e-3, dynamics_coeff=1.0),
-    "cost/asym_norm": TrainConfig(loss="cost", head="asym_norm"),
-    "cost/iqe": TrainConfig(loss="cost", head="iqe", dim=256, components=32),
-    "cost/asym_norm+iqe": TrainConfig(loss="cost", head="asym_norm+iqe", dim=256, components=32),
+PRESETS: dict[str, GridTrainConfig] = {
+    "paper/asym_norm": GridTrainConfig(loss="paper", head="asym_norm", lr=1e-3, dynamics_coeff=1.0),
+    "cost/asym_norm": GridTrainConfig(loss="cost", head="asym_norm"),
+    "cost/iqe": GridTrainConfig(loss="cost", head="iqe", dim=256, components=32),
+    "cost/asym_norm+iqe": GridTrainConfig(loss="cost", head="sum", dim=256, components=32),
 }
 
 

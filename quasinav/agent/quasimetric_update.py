@@ -1,0 +1,86 @@
+"""The online quasimetric's update: a replay buffer of the agent's transitions and its loss's optimiser.
+
+Each iteration the new transitions' step cost ``qm_cost`` (the measured ``energy`` or the scenario ``cost``,
+times ``cost_scale``) is written, the transitions are added to the buffer, and ``updates`` minibatches of it
+train the loss (:class:`~quasinav.objectives.QuasimetricCostLoss`, QRL-style, or the paper's
+:class:`~quasinav.objectives.QuasimetricContrastiveLoss`).
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from quasinav.objectives import QuasimetricContrastiveLoss, QuasimetricCostLoss
+
+__all__ = ["QuasimetricUpdate", "QM_KEYS"]
+
+QM_KEYS = ["qm_state", "action", ("next", "qm_state"), ("next", "qm_cost"), ("next", "action")]
+
+
+class QuasimetricUpdate:
+    """Trains ``model`` (a :class:`~quasinav.agent.networks.QuasimetricModel`) online.
+
+    Args:
+        model: the quasimetric (embedding + head).
+        loss: ``"cost"`` or ``"contrastive"``.
+        target: the batch key of the step cost it learns (``"energy"`` or ``"cost"``).
+        cost_scale: quasimetric units per ``target`` unit.
+        lr, lagrange_lr: Adam learning rates of the loss's primal parameters and of its dual multiplier.
+        updates: minibatch updates per iteration; batch_size, buffer_size: the replay buffer's.
+        offset, epsilon: the cost loss's; margin: the contrastive loss's.
+    """
+
+    def __init__(self, model, *, loss: str, target: str, cost_scale: float, lr: float, lagrange_lr: float,
+                 updates: int, batch_size: int, buffer_size: int, offset: float, epsilon: float, margin: float):
+        if loss == "cost":
+            self.loss = QuasimetricCostLoss(model.embedding, model.head, offset=offset, epsilon=epsilon)
+            self.loss.set_keys(cost=("next", "qm_cost"))
+        elif loss == "contrastive":
+            self.loss = QuasimetricContrastiveLoss(model.embedding, model.head, margin=margin, reduction="mean")
+        else:
+            raise ValueError(f"quasimetric loss must be 'cost' or 'contrastive', got {loss!r}")
+        self.loss.set_keys(observation="qm_state", next_observation=("next", "qm_state"))
+        self.target, self.cost_scale, self.updates = target, cost_scale, updates
+        # the cost loss's multiplier gets its own, faster group (QRL: 1e-2), as its docstring asks
+        dual = [p for n, p in self.loss.named_parameters() if n == "raw_lagrange"]
+        primal = [p for n, p in self.loss.named_parameters() if n != "raw_lagrange"]
+        groups = [{"params": primal}] + ([{"params": dual, "lr": lagrange_lr}] if dual else [])
+        self.optim = torch.optim.Adam(groups, lr=lr)
+        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size), batch_size=batch_size)
+
+    @classmethod
+    def from_config(cls, model, q) -> QuasimetricUpdate:
+        """Build from the ``quasimetric`` config node."""
+        return cls(model, loss=q.loss, target=q.target, cost_scale=q.cost_scale, lr=q.lr, lagrange_lr=q.lagrange_lr,
+                   updates=q.updates_per_iter, batch_size=q.batch_size, buffer_size=q.buffer_size, offset=q.offset,
+                   epsilon=q.epsilon, margin=q.margin)
+
+    def write_step_cost(self, batch: TensorDictBase) -> None:
+        """``("next", "qm_cost")`` = the step's ``target`` times ``cost_scale``."""
+        batch["next", "qm_cost"] = batch["next", self.target].float() * self.cost_scale
+
+    def step(self, flat: TensorDictBase) -> dict[str, float]:
+        self.buffer.extend(flat.select(*QM_KEYS).clone())
+        for _ in range(self.updates):
+            losses = self.loss(self.buffer.sample())
+            total = sum(v for k, v in losses.items() if k.startswith("loss_"))
+            self.optim.zero_grad()
+            total.backward()
+            self.optim.step()
+        return {f"quasimetric/{k}": v.item() for k, v in losses.items() if v.numel() == 1}
+
+    def state_dict(self) -> dict:
+        # only the written part of the buffer (the rest of a lazy storage is uninitialised memory; none before
+        # the first update)
+        data = self.buffer.storage[: len(self.buffer)].clone() if len(self.buffer) else None
+        return {"loss": self.loss.state_dict(), "optim": self.optim.state_dict(),
+                "buffer": dict(data=data, writer=self.buffer.writer.state_dict())}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.optim.load_state_dict(state["optim"])
+        if state["buffer"]["data"] is not None:
+            self.buffer.extend(state["buffer"]["data"])
+        self.buffer.writer.load_state_dict(state["buffer"]["writer"])

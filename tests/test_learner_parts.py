@@ -1,0 +1,103 @@
+"""The learner made of parts: registries behind every config choice, and what each ablation switches in the
+learner's code paths (not in the YAML)."""
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from quasinav.agent import collect_episodes
+from quasinav.agent.algorithms import ALGORITHMS
+from quasinav.agent.env_factory import BACKENDS
+from quasinav.agent.networks import ResidualQuasimetricValue
+from quasinav.config.compose import compose_config
+from quasinav.planning.route_field import ROUTE_MODES
+from quasinav.quasimetrics import HEADS
+from quasinav.safe import TIGHTENERS, FixedTightening, NoTightening, PITightening
+from quasinav.terrain import SCENARIO_NAMES
+from quasinav.training.loop import build
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+SMOKE = ["experiment=smoke", "logger=none"]
+
+
+@pytest.mark.parametrize("group, registry", [("algo", ALGORITHMS), ("quasimetric", HEADS), ("tightening", TIGHTENERS),
+                                             ("scenario", SCENARIO_NAMES), ("env", BACKENDS)])
+def test_every_registered_choice_has_its_config_file_and_nothing_else(group, registry):
+    assert {p.stem for p in (CONF / group).glob("*.yaml")} == set(registry)
+
+
+@pytest.mark.parametrize("group, registry", [("algo", ALGORITHMS), ("quasimetric", HEADS), ("tightening", TIGHTENERS)])
+def test_every_registered_choice_composes_and_names_itself(group, registry):
+    key = {"algo": "name", "quasimetric": "head", "tightening": "kind"}[group]
+    for name in registry:
+        cfg = compose_config("train", [f"{group}={name}", *(["tightening=none"] if name == "ppo" else [])])
+        assert getattr(cfg[group], key).name == name
+
+
+def _learner(*overrides):
+    env, learner = build(compose_config("train", [*SMOKE, *overrides]))
+    env.close()
+    return learner
+
+
+def test_full_method_plans_with_the_learned_quasimetric_and_tightens_the_limit():
+    learner = _learner("ablation=full")
+    assert learner.quasimetric is not None and learner.guidance.mode == "learned"
+    assert learner.guidance.quasimetric is learner.quasimetric
+    assert isinstance(learner.actor_update.tightener, PITightening)
+    assert isinstance(learner.critic.module, ResidualQuasimetricValue)
+    assert learner.actor_update.loss.tensor_keys.reward == "shaped_reward"
+    assert "qm_embedding" in learner.prepare[-1].in_keys
+
+
+def test_no_embedding_removes_every_use_of_the_quasimetric():
+    learner = _learner("ablation=no_embedding")
+    assert learner.quasimetric is None and learner.guidance is None and learner.quasimetric_update is None
+    assert not isinstance(learner.critic.module, ResidualQuasimetricValue)
+    assert learner.actor_update.loss.tensor_keys.reward == "reward"
+    assert learner.prepare[-1].in_keys == ["observation"]
+
+
+def test_no_tightening_keeps_the_method_and_drops_only_the_margin():
+    learner = _learner("ablation=no_tightening")
+    assert type(learner.actor_update.tightener) is NoTightening and learner.guidance.mode == "learned"
+    with pytest.raises(ValueError, match="ablation=no_tightening is tightening=none"):
+        compose_config("train", ["ablation=no_tightening", "tightening=ucb"])
+
+
+@pytest.mark.parametrize("ablation, mode", [("route_distance", "distance"), ("route_oracle", "oracle")])
+def test_route_controls_change_only_the_edge_weights(ablation, mode):
+    learner = _learner(f"ablation={ablation}")
+    assert learner.guidance.mode == mode and learner.quasimetric is not None
+
+
+def test_baselines_default_to_the_raw_limit_and_ppo_refuses_a_tightener():
+    assert type(_learner("algo=cpo").actor_update.tightener) is NoTightening
+    assert type(_learner("algo=ppo_lag").actor_update.tightener) is NoTightening
+    assert isinstance(_learner("algo=ppo_lag", "tightening=fixed").actor_update.tightener, FixedTightening)
+    ppo = _learner("algo=ppo")
+    assert ppo.cost_critic is None and not ALGORITHMS["ppo"].constrained
+    with pytest.raises(ValueError, match="algo.name=ppo has no constraint"):
+        _learner("algo=ppo", "tightening=pi")
+
+
+@pytest.mark.parametrize("algo", ["ppo", "ppo_lag"])
+def test_first_order_losses_compute_no_critic_loss_the_critic_update_would_discard(algo):
+    env, learner = build(compose_config("train", [*SMOKE, f"algo={algo}"]))
+    batch, mask = collect_episodes(env, learner.policy, 20, on_reset=learner.begin_episodes)
+    env.close()
+    learner._prepare(batch)
+    learner.actor_update.estimate_advantages(batch)
+    losses = learner.actor_update.loss(batch[mask])
+    assert "loss_objective" in losses.keys() and "loss_critic" not in losses.keys()
+
+
+def test_learner_state_round_trips_and_rejects_a_foreign_state():
+    learner = _learner("ablation=full")
+    other = _learner("ablation=full", "seed=1")
+    other.load_state_dict(learner.state_dict())
+    for a, b in zip(learner.actor.parameters(), other.actor.parameters(), strict=True):
+        torch.testing.assert_close(a, b)
+    with pytest.raises(ValueError, match="learner state has keys"):
+        _learner("ablation=no_embedding").load_state_dict(learner.state_dict())
