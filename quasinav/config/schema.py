@@ -248,11 +248,17 @@ class EvalConfig:
     seed: int = 12345
     max_steps: int = 600
     every: int = 0  # evaluate every N iterations during training (0: only at the end)
+    # episodes run in this many forked processes at once (null: the cores this process may use; 1: in-process)
+    workers: Optional[int] = None
+    episode_timeout_s: float = 600.0  # wall clock an episode may take in a worker before it is stopped and failed
 
     def __post_init__(self):
         _positive("eval.episodes", self.episodes)
         _positive("eval.max_steps", self.max_steps)
         _non_negative("eval.every", self.every)
+        if self.workers is not None and not self.workers >= 1:
+            raise ValueError(f"eval.workers must be an integer >= 1 or null (the machine's cores), got {self.workers}")
+        _positive("eval.episode_timeout_s", self.episode_timeout_s)
 
 
 @dataclass
