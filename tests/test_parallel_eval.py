@@ -131,6 +131,19 @@ def test_an_exception_in_an_episode_is_reported_with_its_message(workers, tmp_pa
     assert [episode_path(tmp_path, k).exists() for k in range(3)] == [True, True, False]
 
 
+def test_a_failed_evaluation_leaves_no_earlier_eval_json_behind(tmp_path):
+    cfg = _cfg("eval.episodes=1", "eval.workers=1")
+    evaluate_policy(cfg, random_policy_for, tmp_path)
+    assert (tmp_path / "eval.json").exists()
+
+    def broken(scenario):
+        raise RuntimeError("broken policy")
+
+    with pytest.raises(EvaluationError, match="RuntimeError: broken policy"):
+        evaluate_policy(cfg, broken, tmp_path)
+    assert not (tmp_path / "eval.json").exists()
+
+
 def test_recorded_episodes_are_reused_only_for_the_same_policy_and_settings(tmp_path):
     def runs(policy_id, *overrides):
         return evaluate_policy(_cfg("eval.episodes=2", *overrides), random_policy_for, tmp_path,

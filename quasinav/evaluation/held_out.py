@@ -180,6 +180,7 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
                                                   goal=[float(v) for v in sc.goal]))
             for k, sc in enumerate(scenarios)]
     missing = [k for k, key in enumerate(keys) if read_episode(out_dir, k, key) is None]
+    (out_dir / "eval.json").unlink(missing_ok=True)  # an earlier evaluation's record must not outlive a failure
     workers = _worker_count(cfg.eval.workers, len(missing))
     with tqdm(total=len(scenarios), initial=len(scenarios) - len(missing), desc=f"eval ({backend})", leave=False,
               disable=None) as bar:
