@@ -101,3 +101,15 @@ def test_learner_state_round_trips_and_rejects_a_foreign_state():
         torch.testing.assert_close(a, b)
     with pytest.raises(ValueError, match="learner state has keys"):
         _learner("ablation=no_embedding").load_state_dict(learner.state_dict())
+
+
+def test_policy_fingerprint_follows_the_acting_parameters_only():
+    torch.manual_seed(0)
+    learner = _learner("ablation=full")
+    before = learner.policy_fingerprint()
+    torch.manual_seed(0)
+    assert _learner("ablation=full").policy_fingerprint() == before  # same seed, same initialisation
+    learner.critic_update.optim.param_groups[0]["params"][0].data.add_(1.0)  # the critic does not act
+    assert learner.policy_fingerprint() == before
+    next(learner.quasimetric.parameters()).data.add_(1e-3)  # the quasimetric plans the route
+    assert learner.policy_fingerprint() != before

@@ -16,6 +16,7 @@ Whatever the algorithm, ``algo.route`` (Proposition 1 in the loop, :mod:`quasina
 
 from __future__ import annotations
 
+import hashlib
 import time
 
 import torch
@@ -119,6 +120,15 @@ class Learner:
     def policy_for(self, scenario) -> TensorDictSequential:
         """The policy for one held-out episode (one env) on ``scenario``, its route planned to the goal."""
         return self.policy if self.guidance is None else self._policy(self.guidance_for(scenario))
+
+    def policy_fingerprint(self) -> str:
+        """A hash of every parameter the policy acts with (actor and quasimetric): equal iff they act alike."""
+        digest = hashlib.sha256()
+        for module in (self.actor, self.quasimetric):
+            for name, tensor in (module.state_dict().items() if module is not None else ()):
+                digest.update(name.encode())
+                digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+        return digest.hexdigest()[:16]
 
     # ------------------------------------------------------------------ one iteration
     @torch.no_grad()

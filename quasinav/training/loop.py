@@ -55,9 +55,11 @@ def build(cfg):
 
 
 def evaluate_learner(cfg, learner, out_dir, frames: int) -> dict:
-    """Held-out evaluation of the learner's policy (and its quasimetric, if any)."""
+    """Held-out evaluation of the learner's policy (and its quasimetric, if any); a rerun into the same
+    ``out_dir`` reuses the episodes this very policy already finished there."""
     return evaluate_policy(cfg, learner.policy_for, out_dir, frames=frames, quasimetric=learner.quasimetric,
-                           guidance_for=learner.guidance_for if learner.guidance is not None else None)
+                           guidance_for=learner.guidance_for if learner.guidance is not None else None,
+                           policy_id=f"frames{frames}-{learner.policy_fingerprint()}")
 
 
 def _episode_metrics(batch, mask) -> dict[str, float]:
