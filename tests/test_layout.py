@@ -7,6 +7,8 @@ inside functions and ``if TYPE_CHECKING`` blocks too), relative imports resolved
 from __future__ import annotations
 
 import ast
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -110,6 +112,13 @@ def test_no_upward_import():
 def test_no_upward_import_beyond_the_known_ones():
     """Keeps new upward imports red while :func:`test_no_upward_import` is an expected failure."""
     assert [row for row in _upward_imports() if row not in KNOWN_UPWARD] == []
+
+
+@pytest.mark.skipif(shutil.which("git") is None or not (ROOT.parent / ".git").exists(), reason="not a git checkout")
+def test_no_tracked_file_matches_an_ignore_pattern():
+    tracked_ignored = subprocess.run(["git", "ls-files", "-ci", "--exclude-standard"], cwd=ROOT.parent, check=True,
+                                     capture_output=True, text=True).stdout.split()
+    assert tracked_ignored == []
 
 
 def test_the_import_reader_resolves_relative_and_nested_imports(tmp_path, monkeypatch):
