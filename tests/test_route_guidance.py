@@ -1,6 +1,7 @@
 """Proposition 1 in the loop (RouteGuidance) and the residual pursuit actor."""
 
 import math
+import types
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ from tensordict import TensorDict
 
 from quasinav.agent.networks import PursuitPrior, QuasimetricModel
 from quasinav.planning.route_field import RouteGuidance, route_cost_spearman
-from quasinav.terrain import make_scenario
+from quasinav.terrain import make_scenario, plane_scenario
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +20,8 @@ def hill():
 
 @pytest.fixture(scope="module")
 def flat():
-    return make_scenario("hill", seed=0, hill_height=0.0, tilt=0.0, size=64)
+    """Level grass: every edge's energy is its length times one constant (``segment_energy`` with dz = 0)."""
+    return plane_scenario(soil="grass", kind="hill", size=64, goal_radius=1.0)
 
 
 def _pose(xy, yaw=0.0):
@@ -39,9 +41,11 @@ def test_flat_route_points_at_the_goal_and_costs_its_distance(flat):
     bearing = math.atan2(td["route_vector"][0, 1], td["route_vector"][0, 0])
     assert abs(bearing - math.atan2(to_goal[1], to_goal[0])) < 0.25
     assert 0.9 < float(td["route_vector"].norm()) < 1.3  # about lookahead metres, over lookahead
-    # the search starts on the goal circle; on a 16-connected grid within a few per cent of the straight line
-    straight = np.linalg.norm(to_goal) - flat.goal_radius
-    assert straight - 0.5 <= float(td["route_cost"]) < 1.05 * straight + 0.5  # 0.5: the start snaps to a node
+    # the search starts from the nodes inside the goal circle, the start snaps to a node (each at most
+    # step / sqrt(2) off the straight line), and a route over the 16 grid headings is at most
+    # 1 / cos(atan(1/2) / 2) longer than the straight line
+    straight, snap = np.linalg.norm(to_goal) - flat.goal_radius, guide.step / math.sqrt(2)
+    assert straight - snap <= float(td["route_cost"]) <= (straight + 2 * snap) / math.cos(math.atan(0.5) / 2)
     assert float(guide(_pose(goal))["route_cost"]) == pytest.approx(0.0, abs=1e-6)
 
 
@@ -91,15 +95,33 @@ def test_off_graph_positions_steer_back_to_the_graph_with_a_higher_cost(hill):
     assert float(td["route_cost"]) > float(guide(_pose(hill.goal))["route_cost"])
 
 
-def test_learned_mode_weights_are_the_quasimetric_of_the_edge_nodes_in_metres(flat):
+class _Quasimetric:
+    """A stand-in for QuasimetricModel: ``head`` on ``embed_state`` of the nodes' qm_state."""
+
+    def __init__(self, head, embed_state=lambda states: states.double()):
+        self.head, self.embedding = head, types.SimpleNamespace(embed_state=embed_state)
+
+
+def test_learned_weights_are_scale_free_metres_and_a_length_quasimetric_routes_like_distance(flat):
     torch.manual_seed(0)
     model = QuasimetricModel("iqe", 16, 4, 32)
-    guide = RouteGuidance([flat], "learned", model)
-    g = guide.graphs[0]
-    weights = guide.edge_weights(0)
-    raw = model.distance(g.states[g.src], g.states[g.dst]).detach().double().numpy()
-    np.testing.assert_allclose(weights / raw, np.full(len(raw), g.lengths.sum() / raw.sum()), rtol=1e-4)
-    assert weights.sum() == pytest.approx(g.lengths.sum())  # normalised to metres of average terrain
+    weights = RouteGuidance([flat], "learned", model).edge_weights(0)
+    lengths = RouteGuidance([flat], "distance").graphs[0].lengths
+    assert weights.sum() == pytest.approx(lengths.sum())  # metres of average terrain
+    assert not np.allclose(weights, lengths, rtol=0.05)  # the untrained d is not the edge length already
+    scaled = _Quasimetric(lambda a, b: 37.5 * model.head(a, b), model.embedding.embed_state)
+    np.testing.assert_allclose(RouteGuidance([flat], "learned", scaled).edge_weights(0), weights, rtol=1e-5)
+    # d = 3 x the horizontal distance between the nodes: the routes of mode="distance"
+    planar = _Quasimetric(lambda a, b: 3.0 * (a[..., :2] - b[..., :2]).norm(dim=-1))
+    guides = [RouteGuidance([flat], "learned", planar), RouteGuidance([flat], "distance")]
+    for guide in guides:
+        _plan(guide, (5.0, 3.0))
+    learned, distance = guides
+    torch.testing.assert_close(learned.cost_to_go, distance.cost_to_go, rtol=1e-5, atol=1e-5)
+    # steering points agree but where equal-length routes tie; there both lie as far along the route
+    cost_at = lambda targets: distance.cost_to_go[0, distance.node_of(targets[0])]  # noqa: E731
+    assert (learned.targets == distance.targets).all(-1).float().mean() > 0.9
+    assert (cost_at(learned.targets) - cost_at(distance.targets)).abs().max() <= distance.step * math.sqrt(5)
 
 
 def test_a_goal_on_a_dropped_cell_is_still_reached_by_the_routes(hill):
@@ -160,16 +182,14 @@ def test_pursuit_prior_is_the_deterministic_action_of_an_untrained_residual():
     assert (scale > 0).all()
 
 
-def test_route_cost_spearman_is_one_for_the_oracle_and_lower_for_plain_distance(hill):
-    goal = torch.tensor([hill.goal], dtype=torch.float32)
-    scores = {}
-    for mode in ("oracle", "distance"):
-        guide = RouteGuidance([hill], mode)
-        guide.plan(torch.tensor([0]), goal)
-        scores[mode] = route_cost_spearman(guide, hill)
-    assert scores["oracle"] == pytest.approx(1.0)  # the reference against itself: the metric's maximum
-    assert 0.0 < scores["distance"] < 0.999
-    torch.manual_seed(0)
-    untrained = RouteGuidance([hill], "learned", QuasimetricModel("iqe", 16, 4, 32))
-    untrained.plan(torch.tensor([0]), goal)
-    assert route_cost_spearman(untrained, hill) < scores["distance"]
+def test_route_cost_spearman_ranks_against_the_energy_cost_to_go(flat, hill):
+    # level ground of one soil: energy is proportional to length, so the shortest routes rank exactly like it
+    flat_distance = RouteGuidance([flat], "distance")
+    _plan(flat_distance, flat.goal)
+    assert route_cost_spearman(flat_distance, flat) == pytest.approx(1.0, abs=1e-9)
+    flat_distance.cost_to_go = -flat_distance.cost_to_go  # the reverse order
+    assert route_cost_spearman(flat_distance, flat) == pytest.approx(-1.0, abs=1e-9)
+    # on the hill the climb costs energy that plain distance ignores: far costs more, but not in the same order
+    hill_distance = RouteGuidance([hill], "distance")
+    _plan(hill_distance, hill.goal)
+    assert 0.0 < route_cost_spearman(hill_distance, hill) < 0.999
