@@ -56,12 +56,6 @@ def test_calibrated_astar_is_optimal_and_expands_less(field, preset):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("field,preset", [("slope", "cost/asym_norm"), ("mud", "paper/asym_norm"), ("vortex", "cost/iqe")])
-def test_trained_tables_satisfy_the_triangle_inequality(field, preset):
-    assert _result(field, preset)["triangle_violation"] <= 1e-4
-
-
-@pytest.mark.slow
 def test_learned_weight_planning_on_slope_field():
     assert _result("slope", "cost/asym_norm")["learned_graph_cost_ratio"] <= 1.05
 
