@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from quasinav.costs import EnergyModel
-from quasinav.planning import NoPathError, build_cost_graph, oracle_plan, path_energy, straight_line_cost
-from quasinav.terrain import TerrainMap, make_scenario
+from quasinav.planning import NoPathError, build_cost_graph, oracle_plan, path_cost, path_energy, straight_line_cost
+from quasinav.terrain import TerrainMap, make_scenario, plane_scenario
 
 
 def _brute_force_edges(sc):
@@ -112,19 +112,33 @@ def test_oracle_avoids_unsafe_cells_and_is_deterministic():
     assert plan.cost == plan2.cost
 
 
-def test_scenario_objective_differs_from_energy_objective_and_is_nonnegative():
-    sc = make_scenario("hill", seed=2)
-    g = build_cost_graph(sc, objective="scenario")
-    assert (g.matrix.data > 0).all() and np.isfinite(g.matrix.data).all()
-    plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc, objective="scenario")
-    assert plan.cost > 0 and plan.energy > 0
+def test_scenario_objective_is_the_hill_cost_of_each_edge_and_ignores_length_unlike_energy():
+    """On a grass plane rising 0.2 m per metre along x, C_hill = kappa * |dz| (f_terrain = 1 on grass)."""
+    sc = plane_scenario(gradient=(0.2, 0.0), soil="grass", kind="hill", size=24, start=(-2.375, -1.875),
+                        goal=(2.625, 1.125))
+    kappa_up, kappa_down = sc.costs.config.kappa_up, sc.costs.config.kappa_down
+    graph = build_cost_graph(sc, objective="scenario").matrix.tocoo()
+    dz = 0.2 * (sc.terrain.xy_of(graph.col // 24, 0)[0] - sc.terrain.xy_of(graph.row // 24, 0)[0])
+    expected = np.maximum(np.where(dz > 0, kappa_up, kappa_down) * np.abs(dz), 1e-9)  # a level move costs nothing
+    np.testing.assert_allclose(graph.data, expected, rtol=1e-5, atol=1e-9)
+    # every route that never descends costs kappa_up * rise (1 m), whatever its length; energy pays for length
+    there = oracle_plan(sc.terrain, sc.start, sc.goal, sc, objective="scenario")
+    back = oracle_plan(sc.terrain, sc.goal, sc.start, sc, objective="scenario")
+    assert there.cost == pytest.approx(kappa_up * 1.0, rel=1e-5)
+    assert back.cost == pytest.approx(kappa_down * 1.0, rel=1e-5)
+    shortest = oracle_plan(sc.terrain, sc.start, sc.goal, sc).waypoints
+    detour = [sc.start, (sc.start[0], sc.goal[1]), sc.goal]  # 3 m level, then 5 m up: 8 m instead of 5.8 m
+    assert path_cost(sc, shortest) == pytest.approx(there.cost, rel=1e-5)
+    assert path_cost(sc, detour) == pytest.approx(there.cost, rel=1e-5)
+    assert path_energy(sc, detour) > path_energy(sc, shortest)
+    real = build_cost_graph(make_scenario("hill", seed=2), objective="scenario")
+    assert (real.matrix.data > 0).all() and np.isfinite(real.matrix.data).all()
 
 
-def test_path_energy_grows_with_length_on_flat_ground():
-    sc = make_scenario("undulating", seed=0, slope_p95_deg=1e-6, micro_roughness=0.0)
-    a = path_energy(sc, [[-5, 8], [0, 8]])
-    b = path_energy(sc, [[-5, 8], [5, 8]])
-    assert b > 1.5 * a
+def test_path_energy_on_level_ground_is_length_times_the_energy_per_metre(level_energy_per_metre):
+    sc = plane_scenario(soil="asphalt")  # Crr 0.015; the maps hold it in float32
+    assert path_energy(sc, [[-5, 1], [0, 1]]) == pytest.approx(5 * level_energy_per_metre(0.015), rel=1e-6)
+    assert path_energy(sc, [[-5, 1], [0, 1], [3, 5]]) == pytest.approx(10 * level_energy_per_metre(0.015), rel=1e-6)
 
 
 def test_oracle_errors_are_clear():

@@ -20,7 +20,7 @@ from quasinav.evaluation.episode_metrics import (
 from quasinav.planning import oracle_plan
 from quasinav.training.run_logger import RunLogger, read_metrics
 from quasinav.analysis.confidence import format_mean_ci, mean_ci
-from quasinav.terrain import make_scenario
+from quasinav.terrain import make_scenario, plane_scenario
 
 
 def test_mean_ci_matches_scipy_interval():
@@ -61,20 +61,34 @@ def _densify(points, step=0.25):
     return np.array(out)
 
 
-def test_episode_metrics_of_the_oracle_route_give_ratio_one():
+def test_episode_metrics_price_the_oracle_with_the_energy_of_a_hand_checked_straight_route(level_energy_per_metre):
+    # level grass (Crr 0.07), start and goal on grid nodes 10 m apart along a grid row: the oracle drives straight
+    per_metre = level_energy_per_metre(0.07)
+    start, goal = np.array([-4.875, 0.125]), np.array([5.125, 0.125])
+    sc = plane_scenario(soil="grass", start=tuple(start), goal=tuple(goal))
+    assert sc.terrain.xy_of(*sc.terrain.cell_of(*start)) == pytest.approx(start)  # on a node: no snapping
+    plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc)  # the maps hold Crr in float32: rel=1e-6 below
+    assert plan.length == pytest.approx(10.0) and plan.energy == pytest.approx(10.0 * per_metre, rel=1e-6)
+
+    def metrics(*corners):
+        pos = _densify(np.array(corners))
+        step_energy = per_metre * np.linalg.norm(np.diff(pos, axis=0), axis=-1)
+        return episode_metrics(sc, Episode(pos, step_energy, np.zeros(len(pos) - 1), True, 0), plan, cost_limit=0.05)
+
+    straight = metrics(start, goal)
+    assert straight["oracle_energy_ratio"] == pytest.approx(1.0, rel=1e-6)
+    assert straight["energy_per_straight_m"] == pytest.approx(per_metre, rel=1e-6)
+    assert straight["route_agreement"] == 1.0 and straight["success"] == 1.0 and straight["uphill_energy_share"] == 0.0
+    detour = metrics(start, (start + goal) / 2 + (0.0, 5.0), goal)  # two legs of 5 * sqrt(2) m
+    assert detour["oracle_energy_ratio"] == pytest.approx(math.sqrt(2), rel=1e-6)
+    assert detour["route_agreement"] < 0.5
+
+
+def test_the_straight_route_over_the_hill_spends_more_of_its_energy_uphill_than_the_oracle():
     sc = make_scenario("hill", seed=0)
     plan = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
-    from quasinav.planning import energy_profile
-
-    pos = _densify(plan.waypoints)
-    per_step = [float(energy_profile(sc, pos[i:i + 2])[0].sum()) for i in range(len(pos) - 1)]
-    ep = Episode(pos, per_step, np.zeros(len(per_step)), reached=True, failure=0)
-    m = episode_metrics(sc, ep, plan, cost_limit=0.05)
-    assert m["oracle_energy_ratio"] == pytest.approx(1.0, rel=0.02)
-    assert m["success"] == 1.0 and m["route_agreement"] == 1.0 and m["violation_rate"] == 0.0
     straight = _densify(np.array([sc.start, sc.goal]))
     assert route_agreement(straight, plan.waypoints) < 0.5
-    # the straight route climbs the hill: more of its energy is spent uphill than the oracle's
     assert uphill_energy_share(sc, straight) > uphill_energy_share(sc, plan.waypoints)
 
 
