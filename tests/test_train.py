@@ -1,5 +1,6 @@
 """Training pipeline: smoke runs per algorithm, resume equivalence, preemption, corrupt checkpoints, eval."""
 
+import math
 import os
 import signal
 import subprocess
@@ -7,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from tensordict import TensorDictBase
@@ -15,7 +17,7 @@ from quasinav.training.checkpoint import CheckpointError
 from quasinav.config.compose import compose_config
 from quasinav.envs.controllers import OraclePursuitPolicy
 from quasinav.evaluation.held_out import evaluate_policy, held_out_episodes
-from quasinav.planning import oracle_plan
+from quasinav.planning import oracle_plan, path_energy
 from quasinav.training.run_logger import read_metrics
 from quasinav.training.loop import build, run
 
@@ -104,16 +106,36 @@ def test_sigterm_writes_a_checkpoint_and_exits_cleanly(tmp_path):
     assert not (tmp_path / "eval.json").exists()
 
 
+def _undercut_bound(sc, plan) -> float:
+    """The lowest energy / grid-optimal ratio a follower of ``plan`` can reach on ``sc``.
+
+    It drives at most the oracle's nominal speed (energy per metre, (P_base + k_v v^2) / v, only grows as it
+    slows; its acceleration and turning power are >= 0), so it can undercut the grid route only (a) by cutting
+    its corners: a route restricted to the 16 grid headings is at most 1 / cos(atan(1/2) / 2) (2.7 %) longer
+    than the chords it approximates (atan(1/2) is the widest angle between neighbouring headings), and (b) by
+    the parts of the route it never drives: the route starts at the node nearest the start (within the first
+    edge) and ends on the goal, but the episode ends on entering the goal circle.
+    """
+    near_goal = np.linalg.norm(plan.waypoints - np.asarray(sc.goal), axis=-1) <= sc.goal_radius + sc.terrain.resolution
+    tail = plan.waypoints[max(int(np.argmax(near_goal)) - 1, 0):]
+    skipped = path_energy(sc, plan.waypoints[:2]) + path_energy(sc, tail)
+    return math.cos(math.atan(0.5) / 2) * (1 - skipped / plan.energy)
+
+
 def test_eval_of_the_scripted_oracle_follower_gives_ratio_near_one(tmp_path):
     cfg = compose_config("train", ["eval.episodes=3", "eval.backend=twin", "scenario=undulating"])
+    plans = {}
 
     def follow(sc):
-        return OraclePursuitPolicy([oracle_plan(sc.terrain, sc.start, sc.goal, sc).waypoints])
+        plans[sc.seed] = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+        return OraclePursuitPolicy([plans[sc.seed].waypoints])
 
     record = evaluate_policy(cfg, follow, tmp_path)
     m = record["metrics"]
     assert m["success_rate"] == 1.0 and m["violation_rate"] < 0.01
-    assert 0.85 < m["oracle_energy_ratio"] < 1.2
+    for sc, row in zip(held_out_episodes(cfg), record["per_episode"]):
+        # above: turning, speed changes and tracking error cost extra (measured 1.04-1.11 on these episodes)
+        assert _undercut_bound(sc, plans[sc.seed]) <= row["oracle_energy_ratio"] < 1.2
     assert m["route_agreement"] > 0.9
     assert (tmp_path / "eval.json").exists() and (tmp_path / "eval_trajectory.png").stat().st_size > 10_000
 
