@@ -6,6 +6,7 @@ import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
 from quasinav.config.compose import compose_config
+from quasinav.config.schema import option
 
 SCENARIOS = ("undulating", "hill", "directional")
 ALGOS = ("quasinav", "cpo", "ppo_lag", "ppo")
@@ -34,12 +35,13 @@ def test_ablations_change_what_they_say():
     assert compose_config("train", ["ablation=no_embedding", "algo.shaping=true"]).algo.shaping
 
 
-@pytest.mark.parametrize("group, options", [("tightening", ["none", "ucb", "integral", "pi", "fixed"]),
-                                            ("quasimetric", ["asym_norm", "iqe", "sum"]),
-                                            ("logger", ["csv", "none", "wandb"]), ("env", ["twin", "pybullet"])])
-def test_group_options_compose(group, options):
-    for option in options:
-        compose_config("train", [f"{group}={option}"])
+@pytest.mark.parametrize("group, field, options", [("tightening", "kind", ["none", "ucb", "integral", "pi", "fixed"]),
+                                                   ("quasimetric", "head", ["asym_norm", "iqe", "sum"]),
+                                                   ("logger", "backend", ["csv", "none", "wandb"]),
+                                                   ("env", "backend", ["twin", "pybullet"])])
+def test_group_options_select_what_they_name(group, field, options):
+    for choice in options:
+        assert option(compose_config("train", [f"{group}={choice}"])[group][field]) == choice
 
 
 @pytest.mark.parametrize(

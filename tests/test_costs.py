@@ -7,7 +7,6 @@ import pytest
 import torch
 
 from quasinav.costs import (
-    EnergyConfig,
     EnergyModel,
     Failure,
     ScenarioCostConfig,
@@ -125,7 +124,6 @@ def test_bad_energy_inputs_and_configs_raise():
         ScenarioCostConfig(kappa_up=1.0, kappa_down=2.0)
     with pytest.raises(ValueError, match="unknown scenario kind"):
         ScenarioCosts().cost("moon", _transition(0.1))
-    assert EnergyConfig().p_base > 0
 
 
 def test_rewards_penalise_cost():

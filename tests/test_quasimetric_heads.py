@@ -242,10 +242,10 @@ def test_state_action_embedding_and_dynamics_term():
     embedding = StateActionEmbedding(3, 2, DIM, hidden=(8,))
     obs, act = torch.randn(6, 3), torch.randn(6, 2)
     torch.testing.assert_close(embedding(obs, act), embedding.embed_state(obs))
-    head = AsymmetricNormHead(DIM, init_w=0.8)
-    a, b = torch.randn(6, DIM), torch.randn(6, DIM)
-    expected = ((head(a, b) ** 2 + head(b, a) ** 2) / 2).mean()
-    torch.testing.assert_close(latent_dynamics_loss(head, a, b), expected)
+    # w = 0.8: d(0 -> 1) = 0.2, d(1 -> 0) = 0.8, so the pair costs (0.2^2 + 0.8^2) / 2 = 0.34; the equal pair 0
+    head = AsymmetricNormHead(1, init_w=0.8)
+    a, b = torch.tensor([[0.0], [2.0]]), torch.tensor([[1.0], [2.0]])
+    assert float(latent_dynamics_loss(head, a, b).detach()) == pytest.approx((0.34 + 0.0) / 2)
 
 
 if __name__ == "__main__":
