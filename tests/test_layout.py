@@ -103,8 +103,8 @@ def _upward_imports() -> list[tuple[str, str, str]]:
 KNOWN_UPWARD = [("quasinav/agent/learner.py", "quasinav.config.schema.option", "config above agent")]
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="known upward imports: " + "; ".join(f"{f} imports {n} ({why})" for f, n, why in KNOWN_UPWARD))
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known upward imports: " + "; ".join(
+    f"{file} imports {name} ({why})" for file, name, why in KNOWN_UPWARD))
 def test_no_upward_import():
     assert _upward_imports() == []
 
