@@ -9,7 +9,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
-from quasinav.costs import Failure
+from quasinav.costs import EnergyModel, Failure
 from quasinav.terrain.analytic import plane_scenario
 from quasinav.validation.twin_calibration import climb_progress, stays_upright
 from quasinav.envs.kinematics import TwinConstants, contact_attitude
@@ -141,6 +141,26 @@ def test_tips_over_past_the_tip_angle():
     env.maps.fields["friction"].fill_(3.0)
     td = env.step(env.reset().set("action", torch.zeros(1, 2)))["next"]
     assert td["failure_reason"].item() == Failure.FLIP and td["done"].item()
+
+
+@pytest.mark.parametrize("slope_deg", [
+    0.0,
+    pytest.param(15.0, marks=pytest.mark.xfail(strict=True, reason=(
+        "quasinav/envs/base.py prices a step at speed = horizontal displacement / dt, so on a slope of pitch theta "
+        "the climb and rolling terms come out cos(theta) too small (2.5 % of the energy at 15 deg)"))),
+])
+def test_steady_climb_costs_the_energy_models_integral_over_the_driven_segment(slope_deg):
+    """Constant speed up a constant asphalt slope: EnergyModel.segment_energy integrates the power exactly."""
+    sc = plane_scenario(gradient=(math.tan(math.radians(slope_deg)), 0.0), start=(-5.0, 0.0), goal=(6.5, 0.0))
+    env = TwinTerrainEnv(sc, max_steps=1000)
+    out = rollout(env, torch.tensor([[[0.8, 0.0]]]).expand(60, 1, 2))[20:, 0]
+    steady = out[1:]  # the 39 steps from out[0]'s pose to out[-1]'s, after 2 s of speed-up
+    horizontal = float((out["pose"][-1, :2] - out["pose"][0, :2]).norm())
+    rise = float(out["pose"][-1, 2] - out["pose"][0, 2])
+    speed = math.hypot(horizontal, rise) / (len(steady) * env.settings.control_dt)  # along the slope
+    assert speed == pytest.approx(0.8, abs=1e-3)
+    expected = EnergyModel().segment_energy(horizontal, rise, SOILS[soil_index("asphalt")].crr, speed=speed)
+    assert float(steady["energy"].sum()) == pytest.approx(expected, rel=1e-4)
 
 
 def test_rock_stops_the_robot_before_it_overlaps():
