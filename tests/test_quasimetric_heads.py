@@ -190,13 +190,14 @@ def test_iqe_hand_cases_and_tie_gradients():
     assert torch.isfinite(x.grad).all() and torch.isfinite(y.grad).all()
 
 
-def test_iqe_maxmean_matches_components():
-    head = IQEHead(DIM, components=4)
-    x, y = torch.randn(10, DIM), torch.randn(10, DIM)
-    per = interval_union_length(x.view(10, 4, 4), y.view(10, 4, 4))
-    alpha = torch.sigmoid(torch.tensor(-1.0))
+def test_iqe_maxmean_and_sum_of_hand_computed_components():
+    # component 1: [0, 1] and [2, 3] cover 2; component 2: [0, 5] and the empty [0, 0] cover 5
+    x, y = torch.tensor([0.0, 2.0, 0.0, 0.0]), torch.tensor([1.0, 3.0, 5.0, 0.0])
+    assert float(IQEHead(4, components=2, reduction="sum")(x, y)) == pytest.approx(7.0)
+    head = IQEHead(4, components=2)
     with torch.no_grad():
-        torch.testing.assert_close(head(x, y), alpha * per.amax(-1) + (1 - alpha) * per.mean(-1))
+        head.raw_alpha.fill_(0.0)  # alpha = 1/2: d = 5 / 2 + (2 + 5) / 2 / 2
+        assert float(head(x, y)) == pytest.approx(4.25)
 
 
 def _fit_directed_three_cycle(head, seed: int, steps: int = 600) -> float:
