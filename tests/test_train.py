@@ -124,18 +124,13 @@ def _undercut_bound(sc, plan) -> float:
 
 def test_eval_of_the_scripted_oracle_follower_gives_ratio_near_one(tmp_path):
     cfg = compose_config("train", ["eval.episodes=3", "eval.backend=twin", "scenario=undulating"])
-    plans = {}
-
-    def follow(sc):
-        plans[sc.seed] = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
-        return OraclePursuitPolicy([plans[sc.seed].waypoints])
-
-    record = evaluate_policy(cfg, follow, tmp_path)
+    plan = lambda sc: oracle_plan(sc.terrain, sc.start, sc.goal, sc)  # noqa: E731
+    record = evaluate_policy(cfg, lambda sc: OraclePursuitPolicy([plan(sc).waypoints]), tmp_path)
     m = record["metrics"]
     assert m["success_rate"] == 1.0 and m["violation_rate"] < 0.01
     for sc, row in zip(held_out_episodes(cfg), record["per_episode"]):
         # above: turning, speed changes and tracking error cost extra (measured 1.04-1.11 on these episodes)
-        assert _undercut_bound(sc, plans[sc.seed]) <= row["oracle_energy_ratio"] < 1.2
+        assert _undercut_bound(sc, plan(sc)) <= row["oracle_energy_ratio"] < 1.2
     assert m["route_agreement"] > 0.9
     assert (tmp_path / "eval.json").exists() and (tmp_path / "eval_trajectory.png").stat().st_size > 10_000
 
