@@ -6,6 +6,7 @@ import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 
 from quasinav.config.compose import compose_config
+from quasinav.config.schema import option
 
 SCENARIOS = ("undulating", "hill", "directional")
 ALGOS = ("quasinav", "cpo", "ppo_lag", "ppo")
@@ -18,12 +19,13 @@ def test_every_combination_composes(scenario, algo, ablation):
     assert cfg.scenario.name.value == scenario and cfg.algo.name.value == algo and cfg.ablation == ablation
 
 
-@pytest.mark.parametrize("group, options", [("tightening", ["none", "ucb", "integral", "pi", "fixed"]),
-                                            ("quasimetric", ["asym_norm", "iqe", "sum"]),
-                                            ("logger", ["csv", "none", "wandb"]), ("env", ["twin", "pybullet"])])
-def test_group_options_compose(group, options):
-    for option in options:
-        compose_config("train", [f"{group}={option}"])
+@pytest.mark.parametrize("group, field, options", [("tightening", "kind", ["none", "ucb", "integral", "pi", "fixed"]),
+                                                   ("quasimetric", "head", ["asym_norm", "iqe", "sum", "mrn"]),
+                                                   ("logger", "backend", ["csv", "none", "wandb"]),
+                                                   ("env", "backend", ["twin", "pybullet"])])
+def test_group_options_select_what_they_name(group, field, options):
+    for choice in options:
+        assert option(compose_config("train", [f"{group}={choice}"])[group][field]) == choice
 
 
 @pytest.mark.parametrize(
