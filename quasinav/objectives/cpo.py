@@ -4,21 +4,7 @@ The actor step itself (CG, dual, line search) is :class:`quasinav.safe.CPOStep`;
 only provides differentiable quantities. Only the critic terms carry the ``loss_`` prefix, so
 ``sum(v for k, v in out.items() if k.startswith("loss_"))`` is a critic-only objective.
 
-Example:
-    >>> import torch
-    >>> from tensordict.nn import TensorDictModule
-    >>> from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal, ValueOperator
-    >>> actor = ProbabilisticActor(
-    ...     TensorDictModule(torch.nn.Sequential(MLP(3, 4, num_cells=[8]), NormalParamExtractor()),
-    ...                      in_keys=["observation"], out_keys=["loc", "scale"]),
-    ...     in_keys=["loc", "scale"], distribution_class=TanhNormal, return_log_prob=True)
-    >>> critic = ValueOperator(MLP(3, 1, num_cells=[8]), in_keys=["observation"])
-    >>> cost_critic = ValueOperator(MLP(3, 1, num_cells=[8]), in_keys=["observation"], out_keys=["cost_value"])
-    >>> loss = CPOLoss(actor, critic, cost_critic)
-    >>> loss.set_keys(cost="unsafe")  # the constraint signal read at ("next", "unsafe")
-    >>> loss = loss.make_value_estimator(gamma=0.99, lmbda=0.95, cost_gamma=0.99, cost_lmbda=0.97)
-    >>> sorted(k for k in loss.out_keys if k.startswith("loss_"))
-    ['loss_cost_critic', 'loss_critic']
+See :class:`CPOLoss` for an example.
 """
 
 from __future__ import annotations
@@ -54,6 +40,56 @@ class CPOLoss(CostCriticMixin, LossModule):
     Outputs: ``surrogate_reward``, ``surrogate_cost``, ``kl`` (differentiable, *not* ``loss_``),
     ``loss_critic``, ``loss_cost_critic``, and detached diagnostics ``entropy``
     (``-mean log pi(a)``), ``ratio_max``, ``explained_variance``, ``cost_explained_variance``.
+
+    The advantages come from two GAEs (:meth:`make_value_estimator`): the reward critic's on
+    ``("next", "reward")`` and the cost critic's on ``("next", cost)``, the key given by
+    ``set_keys(cost=...)``. :meth:`estimate_advantages` writes ``advantage``/``value_target`` and
+    ``cost_advantage``/``cost_value_target`` where the batch lacks them (``forward`` calls it on a copy),
+    so precomputed advantages are used as they are.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal, ValueOperator
+        >>> from quasinav.objectives import CPOLoss
+        >>> _ = torch.manual_seed(0)
+        >>> actor = ProbabilisticActor(
+        ...     TensorDictModule(torch.nn.Sequential(MLP(3, 4, num_cells=[8]), NormalParamExtractor()),
+        ...                      in_keys=["observation"], out_keys=["loc", "scale"]),
+        ...     in_keys=["loc", "scale"], distribution_class=TanhNormal, return_log_prob=True)
+        >>> critic = ValueOperator(MLP(3, 1, num_cells=[8]), in_keys=["observation"])
+        >>> cost_critic = ValueOperator(MLP(3, 1, num_cells=[8]), in_keys=["observation"], out_keys=["cost_value"])
+        >>> loss = CPOLoss(actor, critic, cost_critic)
+        >>> loss.set_keys(cost="unsafe")  # the constraint signal is read at ("next", "unsafe")
+        >>> loss = loss.make_value_estimator(gamma=0.99, lmbda=0.95, cost_gamma=0.99, cost_lmbda=0.97)
+
+        A batch of 6 steps: the actor writes ``action``, ``action_log_prob`` and the old policy's
+        ``loc``/``scale``; the env gives the next observation, reward, cost signal and done flags.
+
+        >>> with torch.no_grad():
+        ...     batch = actor(TensorDict({"observation": torch.randn(6, 3)}, batch_size=[6]))
+        >>> batch["next"] = TensorDict({
+        ...     "observation": torch.randn(6, 3), "reward": torch.randn(6, 1),
+        ...     "unsafe": torch.tensor([[0.0], [1.0], [0.0], [0.0], [1.0], [0.0]]),
+        ...     "done": torch.zeros(6, 1, dtype=torch.bool), "terminated": torch.zeros(6, 1, dtype=torch.bool),
+        ... }, batch_size=[6])
+        >>> td = loss.estimate_advantages(batch.clone())  # fills both advantages and value targets
+        >>> td["cost_advantage"].shape, td["cost_value_target"].shape
+        (torch.Size([6, 1]), torch.Size([6, 1]))
+
+        One forward pass: at the parameters that collected the batch the KL is 0 and every ratio 1.
+        The critic losses (``loss_*``) make a critic-only objective; the surrogates and the KL feed
+        :class:`~quasinav.safe.CPOStep`.
+
+        >>> out = loss(batch)
+        >>> round(out["kl"].item(), 6), round(out["ratio_max"].item(), 6)
+        (0.0, 1.0)
+        >>> sorted(k for k in out.keys() if k.startswith("loss_"))
+        ['loss_cost_critic', 'loss_critic']
+        >>> sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+        >>> all(p.grad is None for p in actor.parameters()), all(p.grad is not None for p in critic.parameters())
+        (True, True)
     """
 
     @dataclass

@@ -5,15 +5,7 @@ PID), updated by the training loop once per batch with the constraint gap
 (``loss.multiplier.update(stats.rate_mean - limit)``); the loss only reads ``multiplier.value``.
 The reward advantage is standardised, the cost advantage only centred (as for CPO).
 
-Example:
-    >>> import torch
-    >>> from quasinav.safe import PIDLagrangeMultiplier
-    >>> from quasinav.validation.toy_cmdp import make_actor, make_critic
-    >>> loss = PPOLagrangianLoss(make_actor(3, 2, hidden=(8,)), make_critic(3), make_critic(3, "cost_value"),
-    ...                          multiplier=PIDLagrangeMultiplier())
-    >>> loss.set_keys(cost="unsafe")
-    >>> "loss_cost_critic" in loss.out_keys
-    True
+See :class:`PPOLagrangianLoss` for an example.
 """
 
 from __future__ import annotations
@@ -46,6 +38,48 @@ class PPOLagrangianLoss(CostCriticMixin, ClipPPOLoss):
             own advantage normalisation is off, the combination is normalised here.
 
     Extra outputs: ``loss_cost_critic``, ``cost_explained_variance``, ``lagrange_multiplier``.
+
+    As for :class:`~quasinav.objectives.CPOLoss`, :meth:`make_value_estimator` builds the reward GAE
+    (``ClipPPOLoss``'s) and a cost GAE on ``("next", cost)``, and :meth:`estimate_advantages` (called by
+    ``forward``) fills ``cost_advantage``/``cost_value_target`` where the batch lacks them.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal, ValueOperator
+        >>> from quasinav.objectives import PPOLagrangianLoss
+        >>> from quasinav.safe import PIDLagrangeMultiplier
+        >>> _ = torch.manual_seed(0)
+        >>> actor = ProbabilisticActor(
+        ...     TensorDictModule(torch.nn.Sequential(MLP(2, 2, num_cells=[8]), NormalParamExtractor()),
+        ...                      in_keys=["observation"], out_keys=["loc", "scale"]),
+        ...     in_keys=["loc", "scale"], distribution_class=TanhNormal, return_log_prob=True)
+        >>> critic = ValueOperator(MLP(2, 1, num_cells=[8]), in_keys=["observation"])
+        >>> cost_critic = ValueOperator(MLP(2, 1, num_cells=[8]), in_keys=["observation"], out_keys=["cost_value"])
+        >>> loss = PPOLagrangianLoss(actor, critic, cost_critic, multiplier=PIDLagrangeMultiplier(), clip_epsilon=0.2)
+        >>> loss.set_keys(cost="unsafe")  # the constraint signal is read at ("next", "unsafe")
+        >>> loss = loss.make_value_estimator(gamma=0.99, lmbda=0.95, cost_lmbda=0.97)
+        >>> with torch.no_grad():  # 4 steps of one action dimension: action, its log-prob, loc/scale
+        ...     batch = actor(TensorDict({"observation": torch.randn(4, 2)}, batch_size=[4]))
+        >>> batch["next"] = TensorDict({
+        ...     "observation": torch.randn(4, 2), "reward": torch.randn(4, 1),
+        ...     "unsafe": torch.tensor([[1.0], [0.0], [0.0], [1.0]]),
+        ...     "done": torch.tensor([[False], [False], [False], [True]]),
+        ...     "terminated": torch.tensor([[False], [False], [False], [True]]),
+        ... }, batch_size=[4])
+        >>> "cost_advantage" in loss.estimate_advantages(batch.clone()).keys()
+        True
+
+        One forward pass with the multiplier at 0 (plain PPO on the reward), then the loop's dual
+        update with the observed violation rate minus the limit, which raises it:
+
+        >>> out = loss(batch)
+        >>> out["lagrange_multiplier"].item(), round(out["mean_ratio"].item(), 6)
+        (0.0, 1.0)
+        >>> sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+        >>> loss.multiplier.update(0.5 - 0.05) > 0
+        True
     """
 
     @dataclass

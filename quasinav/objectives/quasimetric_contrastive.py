@@ -9,18 +9,14 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import dispatch
 from tensordict.utils import NestedKey
-from torchrl.objectives import LossModule
 
-from quasinav.quasimetrics import (
-    AsymmetricNormHead,
-    QuasimetricHead,
-    StateActionEmbedding,
-    latent_dynamics_loss,
-    negative_indices,
-)
+from quasinav.objectives.quasimetric_base import QuasimetricLossBase
+from quasinav.quasimetrics import AsymmetricNormHead, QuasimetricHead, StateActionEmbedding
+
+__all__ = ["QuasimetricContrastiveLoss"]
 
 
-class QuasimetricContrastiveLoss(LossModule):
+class QuasimetricContrastiveLoss(QuasimetricLossBase):
     r"""QuasiNav's contrastive loss on state-action embeddings (paper, "Quasimetric Embedding").
 
     ``L = R_t d(e(s, a), e(s', a'))^2 + R_t max(0, m - d(e(s, a), e(s'', a'')))``
@@ -56,7 +52,10 @@ class QuasimetricContrastiveLoss(LossModule):
         dynamics_coeff: weight of the latent dynamics term (0 disables it).
 
     Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
         >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        >>> from quasinav.objectives import QuasimetricContrastiveLoss
         >>> from quasinav.quasimetrics import AsymmetricNormHead, StateActionEmbedding
         >>> _ = torch.manual_seed(0)
         >>> data = TensorDict({
@@ -102,24 +101,11 @@ class QuasimetricContrastiveLoss(LossModule):
         negatives: Literal["shift", "roll"] = "shift",
         dynamics_coeff: float = 0.0,
     ) -> None:
-        super().__init__()
-        if margin <= 0:
-            raise ValueError(f"margin must be positive, got {margin!r}")
+        super().__init__(embedding, head, negatives=negatives, dynamics_coeff=dynamics_coeff, margin=margin)
         if reduction not in ("sum", "mean"):
             raise ValueError(f"reduction must be 'sum' or 'mean', got {reduction!r}")
-        if negatives not in ("shift", "roll"):
-            raise ValueError(f"negatives must be 'shift' or 'roll', got {negatives!r}")
-        if dynamics_coeff < 0:
-            raise ValueError(f"dynamics_coeff must be non-negative, got {dynamics_coeff!r}")
-        self.embedding = embedding
-        self.head = head
         self.margin = float(margin)
         self.reduction = reduction
-        self.negatives = negatives
-        self.dynamics_coeff = float(dynamics_coeff)
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
 
     @property
     def in_keys(self) -> list[NestedKey]:
@@ -128,9 +114,7 @@ class QuasimetricContrastiveLoss(LossModule):
 
     @property
     def out_keys(self) -> list[str]:
-        keys = ["loss_pos", "loss_hinge"]
-        if self.dynamics_coeff > 0:
-            keys.append("loss_dynamics")
+        keys = self.loss_keys("loss_pos", "loss_hinge")
         keys += ["dist_pos", "dist_neg", "hinge_active_fraction", "neg_asymmetry", "embedding_std"]
         if isinstance(self.head, AsymmetricNormHead):
             keys.append("w_saturated_fraction")
@@ -145,7 +129,7 @@ class QuasimetricContrastiveLoss(LossModule):
         td = tensordict.reshape(-1)
         e = self.embedding(td[keys.observation], td[keys.action])
         e_next = self.embedding(td[keys.next_observation], td[keys.next_action])
-        e_neg = e[negative_indices(e.shape[0], self.negatives, device=e.device)]
+        e_neg = e[self.random_pairs(e.shape[0], e.device)]
         d_pos = self.head(e, e_next)
         d_neg = self.head(e, e_neg)
         out = {
@@ -153,10 +137,7 @@ class QuasimetricContrastiveLoss(LossModule):
             "loss_hinge": self._reduce(torch.relu(self.margin - d_neg)),
         }
         if self.dynamics_coeff > 0:
-            next_state = self.embedding.embed_state(td[keys.next_observation])
-            out["loss_dynamics"] = self.dynamics_coeff * latent_dynamics_loss(
-                self.head, e, next_state
-            )
+            out["loss_dynamics"] = self.dynamics_loss(e, self.embedding.embed_state(td[keys.next_observation]))
         with torch.no_grad():
             out.update(
                 dist_pos=d_pos.mean(),

@@ -12,14 +12,11 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import dispatch
 from tensordict.utils import NestedKey
 from torch import nn
-from torchrl.objectives import LossModule
 
-from quasinav.quasimetrics import (
-    QuasimetricHead,
-    StateActionEmbedding,
-    latent_dynamics_loss,
-    negative_indices,
-)
+from quasinav.objectives.quasimetric_base import QuasimetricLossBase
+from quasinav.quasimetrics import QuasimetricHead, StateActionEmbedding
+
+__all__ = ["QuasimetricCostLoss"]
 
 
 def _checked_cost(cost: torch.Tensor, batch: int, name: str) -> torch.Tensor:
@@ -36,7 +33,7 @@ def _checked_cost(cost: torch.Tensor, batch: int, name: str) -> torch.Tensor:
     return cost
 
 
-class QuasimetricCostLoss(LossModule):
+class QuasimetricCostLoss(QuasimetricLossBase):
     r"""Cost-grounded quasimetric loss (QRL, Wang et al., ICML 2023, arXiv:2304.01203).
 
     Learns ``d(s, g) ~ D*(s, g)``, the minimal total cost from ``s`` to ``g``, from measured
@@ -84,7 +81,10 @@ class QuasimetricCostLoss(LossModule):
         dynamics_coeff: weight of the latent dynamics term (0 disables it).
 
     Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
         >>> from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+        >>> from quasinav.objectives import QuasimetricCostLoss
         >>> from quasinav.quasimetrics import IQEHead, StateActionEmbedding
         >>> _ = torch.manual_seed(0)
         >>> data = TensorDict({
@@ -145,26 +145,10 @@ class QuasimetricCostLoss(LossModule):
         epsilon_multistep: float = 0.25,
         dynamics_coeff: float = 0.0,
     ) -> None:
-        super().__init__()
-        for name, value in [
-            ("epsilon", epsilon),
-            ("offset", offset),
-            ("beta", beta),
-            ("init_lagrange", init_lagrange),
-            ("epsilon_multistep", epsilon_multistep),
-        ]:
-            if not value > 0:
-                raise ValueError(f"{name} must be positive, got {value!r}")
-        if dynamics_coeff < 0:
-            raise ValueError(f"dynamics_coeff must be non-negative, got {dynamics_coeff!r}")
-        if negatives not in ("shift", "roll"):
-            raise ValueError(f"negatives must be 'shift' or 'roll', got {negatives!r}")
-        self.embedding = embedding
-        self.head = head
+        super().__init__(embedding, head, negatives=negatives, dynamics_coeff=dynamics_coeff, epsilon=epsilon,
+                         offset=offset, beta=beta, init_lagrange=init_lagrange, epsilon_multistep=epsilon_multistep)
         self.offset, self.beta = float(offset), float(beta)
-        self.negatives = negatives
         self.multistep = bool(multistep)
-        self.dynamics_coeff = float(dynamics_coeff)
         epsilons = [epsilon, epsilon_multistep] if self.multistep else [epsilon]
         self.register_buffer("epsilon", torch.tensor(epsilons))
         raw = math.log(math.expm1(init_lagrange))  # softplus^-1
@@ -174,9 +158,6 @@ class QuasimetricCostLoss(LossModule):
     def lagrange_multiplier(self) -> torch.Tensor:
         """``lambda = softplus(raw_lagrange)``, one per constraint (local, then multi-step)."""
         return F.softplus(self.raw_lagrange)
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
 
     @property
     def in_keys(self) -> list[NestedKey]:
@@ -190,9 +171,7 @@ class QuasimetricCostLoss(LossModule):
 
     @property
     def out_keys(self) -> list[str]:
-        keys = ["loss_push", "loss_constraint", "loss_lagrange"]
-        if self.dynamics_coeff > 0:
-            keys.append("loss_dynamics")
+        keys = self.loss_keys("loss_push", "loss_constraint", "loss_lagrange")
         keys += [
             "lagrange_multiplier",
             "violation",
@@ -218,7 +197,7 @@ class QuasimetricCostLoss(LossModule):
         cost = _checked_cost(td[keys.cost], batch, "cost")
         z = self.embedding.embed_state(td[keys.observation])
         z_next = self.embedding.embed_state(td[keys.next_observation])
-        goal = z_next[negative_indices(batch, self.negatives, device=z.device)]
+        goal = z_next[self.random_pairs(batch, z.device)]
         d_edge = self.head(z, z_next)
         d_random = self.head(z, goal)
         violations = [self._violation(d_edge, cost)]
@@ -234,10 +213,7 @@ class QuasimetricCostLoss(LossModule):
             "loss_lagrange": -(lagrange * constraint.detach()).sum(),
         }
         if self.dynamics_coeff > 0:
-            predicted = self.embedding.transition(z, td[keys.action])
-            out["loss_dynamics"] = self.dynamics_coeff * latent_dynamics_loss(
-                self.head, predicted, z_next
-            )
+            out["loss_dynamics"] = self.dynamics_loss(self.embedding.transition(z, td[keys.action]), z_next)
         with torch.no_grad():
             positive = cost > 0
             ratio = (d_edge[positive] / cost[positive]).max() if positive.any() else d_edge.new_zeros(())
