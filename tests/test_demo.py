@@ -5,7 +5,7 @@ import json
 from quasinav.cli.demo import main
 
 TINY = ["iterations=1", "env.num_envs=2", "env.max_steps=20", "eval.episodes=1", "eval.max_steps=15",
-        "quasimetric.updates_per_iter=1"]
+        "quasimetric.updates_per_iter=1", "scenario=undulating"]
 
 
 def test_main_job_trains_evaluates_both_policies_and_prints_the_table(tmp_path, capsys):
@@ -13,6 +13,7 @@ def test_main_job_trains_evaluates_both_policies_and_prints_the_table(tmp_path, 
     main(["--out", str(tmp_path), "--report", str(tmp_path / "main_job.md"), *overrides])
     out = capsys.readouterr().out
     assert "QuasiNav" in out and "random" in out and "energy per straight-line metre" in out
+    assert "\nundulating scenario, 1 held-out episodes in pybullet" in out
     report = (tmp_path / "main_job.md").read_text()
     assert "quasinav-demo --out" in report and "cores" in report and "energy per metre of progress" in report
     summary = json.loads((tmp_path / "summary.json").read_text())

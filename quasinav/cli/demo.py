@@ -1,14 +1,14 @@
-"""The main job: a short QuasiNav training on the hill scenario, then a held-out evaluation in PyBullet of
-the learned policy and of a uniformly random policy on the very same terrains and start/goal pairs.
+"""quasinav-demo, the main job: a short QuasiNav training on the hill scenario (conf/experiment/demo.yaml),
+then a held-out evaluation in PyBullet of the learned policy and of a uniformly random policy on the very
+same terrains and start/goal pairs; prints both metric tables and saves the trajectory figure.
 
-    quasinav-demo --out results/demo            # conf/experiment/demo.yaml, about 4 minutes on 2 cores
+    quasinav-demo --out results/demo            # about 4 minutes on 2 cores
     quasinav-demo --override iterations=4       # any Hydra override of the training config
     quasinav-demo --report results/main_job.md  # also write the table, command and machine as markdown
 """
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 import time
@@ -19,7 +19,9 @@ import torch
 from torchrl.data import Bounded
 from torchrl.envs.utils import RandomPolicy
 
+from quasinav.cli.arguments import parser_for
 from quasinav.config.compose import compose_config
+from quasinav.config.schema import option
 from quasinav.costs import RobotConstants
 from quasinav.envs import EnvSettings
 from quasinav.evaluation.held_out import evaluate_policy
@@ -66,9 +68,12 @@ def format_table(learned: dict, random: dict) -> str:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/demo"))
-    parser.add_argument("--override", action="append", default=[], help="a Hydra override, e.g. iterations=4")
+    parser = parser_for("quasinav-demo", __doc__)
+    parser.add_argument("--out", type=Path, default=Path("results/demo"),
+                        help="folder for the training run (run/), the random policy's evaluation (random/) and "
+                        "summary.json")
+    parser.add_argument("--override", action="append", default=[],
+                        help="a Hydra override of the training config, e.g. iterations=4 (repeatable)")
     parser.add_argument("--report", type=Path, default=None, help="also write the results as markdown here")
     args = parser.parse_args(argv)
     start = time.perf_counter()
@@ -77,9 +82,9 @@ def main(argv=None) -> None:
     torch.manual_seed(cfg.eval.seed)
     random = evaluate_policy(cfg, random_policy_for, args.out / "random")
     learned = result["eval"]
-    heading = (f"hill scenario, {learned['episodes']} held-out episodes in {learned['backend']}, after "
-               f"{result['frames']} training frames ({result['iterations']} iterations, {cfg.env.backend.name}, "
-               f"seed {cfg.seed}):")
+    heading = (f"{option(cfg.scenario.name)} scenario, {learned['episodes']} held-out episodes in "
+               f"{learned['backend']}, after {result['frames']} training frames ({result['iterations']} iterations, "
+               f"{cfg.env.backend.name}, seed {cfg.seed}):")
     print(f"\n{heading}\n{format_table(learned, random)}\n\ntrajectory figure: {learned['figure']}")
     if args.report:
         command = shlex.join(["quasinav-demo", *(argv if argv is not None else sys.argv[1:])])

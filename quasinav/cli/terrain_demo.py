@@ -1,13 +1,15 @@
-"""Terrain demo: plan the grid-optimal route on each scenario, compare it with the straight route, save PNGs.
+"""quasinav-terrain-demo: plan the grid-optimal route on each scenario, compare its energy with the straight
+route's, print both and save one PNG per scenario (no learning).
 
-Run ``quasinav-terrain-demo --out results/terrain`` (or ``python -m quasinav.cli.terrain_demo``).
+    quasinav-terrain-demo --out results/terrain
+    quasinav-terrain-demo --scenario hill --seed 3
 """
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
+from quasinav.cli.arguments import parser_for
 from quasinav.planning import oracle_plan, straight_line_cost
 from quasinav.evaluation.figures import save_scenario_figure
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
@@ -31,10 +33,11 @@ def run_demo(scenarios, seed: int, out: Path) -> list[dict]:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", choices=SCENARIO_NAMES, nargs="*", default=list(SCENARIO_NAMES))
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("results/terrain"))
+    parser = parser_for("quasinav-terrain-demo", __doc__)
+    parser.add_argument("--scenario", choices=SCENARIO_NAMES, nargs="*", default=list(SCENARIO_NAMES),
+                        help="the scenarios to plan")
+    parser.add_argument("--seed", type=int, default=0, help="the map seed of every scenario")
+    parser.add_argument("--out", type=Path, default=Path("results/terrain"), help="folder for the PNGs")
     args = parser.parse_args(argv)
     rows = run_demo(args.scenario, args.seed, args.out)
     print(f"{'scenario':<12} {'oracle J':>9} {'straight J':>11} {'ratio':>6} {'oracle m':>9}  figure")
