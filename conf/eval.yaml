@@ -1,11 +1,16 @@
-# Primary config of quasinav-eval: evaluate a trained run directory on held-out terrains.
+# Primary config of quasinav-eval: evaluate a trained run directory on held-out terrains. The run's own
+# eval settings (its config.yaml) are the defaults; the eval.* overrides given replace them.
 defaults:
   - eval_schema
   - _self_
+  - override hydra/help: eval
 
 run_dir: ???
 
 hydra:
+  callbacks:
+    preflight:
+      _target_: quasinav.cli.preflight.Preflight
   job:
     chdir: false
   run:

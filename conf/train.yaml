@@ -10,6 +10,8 @@ defaults:
   - ablation: full
   - logger: csv
   - optional experiment: null
+  - optional sweep: null  # a committed grid (conf/sweep/): quasinav-train -m sweep=ablations
+  - override hydra/help: train
 
 seed: 0
 threads: 1
@@ -19,13 +21,20 @@ resume: null
 ablation: ${hydra:runtime.choices.ablation}
 
 hydra:
+  # checks every job's config before any directory is made; resume=<run> continues in the run's directory
+  callbacks:
+    preflight:
+      _target_: quasinav.cli.preflight.Preflight
   job:
     chdir: false
     config:
-      override_dirname:
-        exclude_keys: [seed]
+      override_dirname:  # key-value+key-value: no '=' or ',', so the folder can be passed as run_dir=/resume=
+        kv_sep: "-"
+        item_sep: "+"
+        exclude_keys: [seed, scenario, sweep]
   run:
     dir: outputs/runs/${hydra:runtime.choices.scenario}/${hydra:runtime.choices.algo}-${hydra:runtime.choices.ablation}/seed${seed}/${now:%Y%m%d-%H%M%S}
   sweep:
     dir: outputs/sweeps/${experiment}/${now:%Y%m%d-%H%M%S}
-    subdir: ${hydra.job.num}_${hydra:runtime.choices.scenario}_${hydra:runtime.choices.algo}-${hydra:runtime.choices.ablation}_seed${seed}
+    # job number, scenario, every other override but the seed, and the seed: 3_hill_tightening-ucb_seed1
+    subdir: ${hydra.job.num}_${hydra:runtime.choices.scenario}_${hydra.job.override_dirname}_seed${seed}

@@ -1,5 +1,5 @@
 # @package _global_
-# Committed grid: 3 ablations x 3 seeds. quasinav-train -m +sweep=ablations
+# Committed grid: 3 ablations x 3 seeds. quasinav-train -m sweep=ablations
 hydra:
   sweeper:
     params:

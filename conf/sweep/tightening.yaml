@@ -1,5 +1,5 @@
 # @package _global_
-# Tightening variants x 5 seeds. quasinav-train -m +sweep=tightening
+# Tightening variants x 5 seeds. quasinav-train -m sweep=tightening
 hydra:
   sweeper:
     params:

@@ -21,7 +21,8 @@ from tqdm import tqdm
 
 from quasinav.agent import Learner, collect_episodes, make_env
 from quasinav.agent.env_factory import env_settings
-from quasinav.training.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
+from quasinav.training.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
+from quasinav.config.compose import RESUME_INSENSITIVE
 from quasinav.config.schema import option
 from quasinav.evaluation.held_out import evaluate_policy
 from quasinav.training.run_logger import RunLogger
@@ -30,10 +31,6 @@ from quasinav.terrain import make_scenario
 __all__ = ["run", "iteration_seed", "build", "evaluate_learner", "RESUME_INSENSITIVE"]
 
 log = logging.getLogger(__name__)
-
-# config keys that may differ between a run and its resumption
-RESUME_INSENSITIVE = ("resume", "iterations", "checkpoint_every", "logger", "eval", "threads")
-
 
 def iteration_seed(seed: int, iteration: int) -> int:
     """A 31-bit seed for one iteration of one run."""
@@ -76,9 +73,10 @@ def _episode_metrics(batch, mask) -> dict[str, float]:
     }
 
 
-def _fingerprint(cfg) -> str:
+def _resume_settings(cfg) -> dict:
+    """The settings a resumption must match: all but :data:`RESUME_INSENSITIVE`."""
     plain = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
-    return config_fingerprint({k: v for k, v in plain.items() if k not in RESUME_INSENSITIVE})
+    return {k: v for k, v in plain.items() if k not in RESUME_INSENSITIVE}
 
 
 class _StopFlag:
@@ -105,14 +103,13 @@ class _StopFlag:
 def run(cfg, out_dir) -> dict:
     """Train (or resume) one run in ``out_dir``; returns ``{"status", "iterations", "frames", "eval"}``."""
     out_dir = Path(out_dir)
-    ckpt_dir = out_dir / "checkpoints"
-    fingerprint = _fingerprint(cfg)
+    settings = _resume_settings(cfg)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # network initialisation
     env, learner = build(cfg)
     start, frames = 0, 0
     if cfg.resume:
-        state = load_checkpoint(Path(cfg.resume) / "checkpoints" / "latest.pt", fingerprint=fingerprint)
+        state = load_checkpoint(latest_checkpoint(cfg.resume), config=settings)
         learner.load_state_dict(state["learner"])
         start, frames = state["meta"]["iteration"], state["frames"]
         log.info("resumed %s at iteration %d (%d frames)", cfg.resume, start, frames)
@@ -121,7 +118,7 @@ def run(cfg, out_dir) -> dict:
 
     def checkpoint(iteration: int) -> None:
         state = dict(learner=learner.state_dict(), frames=frames, torch_rng=torch.get_rng_state())
-        path = save_checkpoint(ckpt_dir / "latest.pt", state, fingerprint=fingerprint, iteration=iteration)
+        path = save_checkpoint(latest_checkpoint(out_dir), state, config=settings, iteration=iteration)
         log.info("checkpoint %s (iteration %d)", path, iteration)
 
     status, result = "completed", {}
