@@ -1,15 +1,17 @@
 """Statistics, metrics.csv logging, episode metrics and the aggregation into results tables."""
 
-import json
 import math
 
 import numpy as np
 import pytest
 from scipy import stats
 
-from quasinav.analysis.aggregate import load_runs
+from omegaconf import OmegaConf
+
+from quasinav.analysis.aggregate import evaluations, group_runs, load_runs
 from quasinav.cli.aggregate import main as aggregate_main
 from quasinav.config.compose import compose_config
+from quasinav.evaluation.records import read_json, write_json
 from quasinav.evaluation.episode_metrics import (
     Episode,
     episode_metrics,
@@ -108,29 +110,66 @@ def test_energy_per_progress_pools_episodes_and_ignores_backward_progress():
     assert np.isnan(summarise([backwards])["energy_per_progress_m"])
 
 
-def _fake_run(root, scenario, algo, ablation, seed, success, energy, violation):
-    run = root / f"{scenario}_{algo}_{ablation}_{seed}"
-    run.mkdir(parents=True)
+def _fake_run(root, overrides, seed, success, energy, violation, evaluations=("train",), frames=30):
+    """A training run directory as quasinav-train leaves it: config.yaml, checkpoints/, metrics.csv, and an
+    eval.json per name in ``evaluations`` ("train": its own; a time stamp: a quasinav-eval re-evaluation)."""
+    run = root / f"{'_'.join(overrides) or 'default'}_seed{seed}"
+    (run / "checkpoints").mkdir(parents=True)
+    cfg = compose_config("train", [*overrides, f"seed={seed}"])
+    OmegaConf.save(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True), run / "config.yaml")
     (run / "metrics.csv").write_text("step,key,value\n" + "".join(
         f"{s},train/success_rate,{success * s / 30}\n" for s in (10, 20, 30)))
     metrics = dict(success_rate=success, energy_per_straight_m=energy, energy_per_travelled_m=energy * 0.9,
-                   oracle_energy_ratio=1.1, violation_rate=violation, violation_episodes=0.1,
-                   uphill_energy_share=0.5, spearman_d_oracle=0.9)
-    (run / "eval.json").write_text(json.dumps(dict(scenario=scenario, algo=algo, ablation=ablation, seed=seed,
-                                                   backend="pybullet", episodes=4, frames=30, metrics=metrics)))
+                   energy_per_progress_m=energy * 1.2, oracle_energy_ratio=1.1, violation_rate=violation,
+                   violation_episodes=0.1, uphill_energy_share=0.5, spearman_d_oracle=0.9)
+    for k, name in enumerate(evaluations):
+        record = dict(scenario=cfg.scenario.name.value, algo=cfg.algo.name.value, ablation=cfg.ablation, seed=seed,
+                      backend="pybullet", episodes=4 + k, frames=frames, metrics=metrics)
+        write_json(run / "eval.json" if name == "train" else run / "eval" / name / "eval.json", record)
+    return run
 
 
 def test_aggregate_writes_tables_with_cis_and_figures(tmp_path, capsys):
     for seed, (succ, energy) in enumerate([(0.9, 140.0), (0.8, 150.0)]):
-        _fake_run(tmp_path / "sweep", "hill", "quasinav", "full", seed, succ, energy, 0.02)
-        _fake_run(tmp_path / "sweep", "hill", "quasinav", "no_tightening", seed, succ - 0.1, energy + 5, 0.05)
+        _fake_run(tmp_path / "sweep", [], seed, succ, energy, 0.02)
+        _fake_run(tmp_path / "sweep", ["ablation=no_tightening"], seed, succ - 0.1, energy + 5, 0.05)
     assert len(load_runs(tmp_path / "sweep")) == 4
     aggregate_main(["--in", str(tmp_path / "sweep"), "--out", str(tmp_path / "results")])
     table = (tmp_path / "results" / "table_ablations.md").read_text()
     half = mean_ci([90.0, 80.0])[1]
-    assert f"85.0 ± {half:.1f} (n=2)" in table and "quasinav (no_tightening)" in table
+    assert f"85.0 ± {half:.1f} (n=2)" in table and "| quasinav (ablation=no_tightening) | 4 × pybullet |" in table
     assert "seeds [0, 1]" in table
     for name in ("table_methods.md", "table_methods.csv", "ablation_bars.png", "curves_train_success_rate.png"):
         assert (tmp_path / "results" / name).stat().st_size > 0
-    with pytest.raises(FileNotFoundError, match="no eval.json of a training run"):
+    with pytest.raises(FileNotFoundError, match="no evaluated training run"):
         load_runs(tmp_path / "results")
+
+
+def test_runs_differing_in_any_setting_are_separate_variants_named_by_it(tmp_path):
+    for seed in (0, 1):
+        for kind in ("none", "ucb"):
+            _fake_run(tmp_path, ["experiment=smoke", f"tightening={kind}"], seed, 0.5, 100.0, 0.0)
+    _fake_run(tmp_path, ["experiment=smoke", "tightening=ucb", "algo.hidden=64", "iterations=7"], 0, 0.5, 100.0, 0.0)
+    groups = group_runs(load_runs(tmp_path))
+    assert {label: len(rs) for (_, label), rs in groups.items()} == {
+        "quasinav (algo.hidden=128, tightening.kind=none)": 2, "quasinav (algo.hidden=128, tightening.kind=ucb)": 2,
+        "quasinav (algo.hidden=64, tightening.kind=ucb)": 1}
+    # the same settings and seed twice would count one seed twice
+    _fake_run(tmp_path / "again", ["experiment=smoke", "tightening=none", "iterations=9"], 0, 0.5, 100.0, 0.0)
+    with pytest.raises(ValueError, match="same settings and seed"):
+        group_runs(load_runs(tmp_path))
+
+
+def test_the_latest_evaluation_of_a_run_counts_unless_one_is_chosen(tmp_path):
+    run = _fake_run(tmp_path, [], 0, 0.5, 100.0, 0.0, evaluations=("train", "20260101-000000", "20260102-000000"))
+    assert list(evaluations(run)) == ["train", "20260101-000000", "20260102-000000"]
+    assert [(r["evaluation"], r["episodes"]) for r in load_runs(tmp_path)] == [("20260102-000000", 6)]
+    assert load_runs(tmp_path, "train")[0]["episodes"] == 4
+    assert load_runs(tmp_path, "20260101-000000")[0]["episodes"] == 5
+    with pytest.raises(FileNotFoundError, match="has no evaluation '2099'"):
+        load_runs(tmp_path, "2099")
+    # resumed after its re-evaluations: its own final evaluation is of the more-trained policy
+    resumed = _fake_run(tmp_path / "resumed", [], 0, 0.5, 100.0, 0.0, evaluations=("20260101-000000",))
+    write_json(resumed / "eval.json", dict(read_json(resumed / "eval" / "20260101-000000" / "eval.json"),
+                                           frames=60, episodes=9))
+    assert load_runs(tmp_path / "resumed")[0]["evaluation"] == "train"

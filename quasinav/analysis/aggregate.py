@@ -1,27 +1,39 @@
-"""Turn a sweep's run directories into results tables (mean ± 95% CI over seeds) and figures.
+"""Turn training runs into results tables (mean ± 95% CI over seeds) and figures.
 
-Each run directory holds ``eval.json`` (written by :mod:`quasinav.evaluation.held_out`), ``metrics.csv`` and
-``.hydra/``; ``quasinav-aggregate --in outputs/sweeps/<name>/<time> --out results/<name>`` finds every
-``eval.json`` below ``--in``. The seed is the unit of replication: episodes are averaged within a run
-first, then runs are summarised per (scenario, algo, ablation).
+A training run is a directory holding ``config.yaml`` and ``checkpoints/`` (what ``quasinav-train`` writes);
+``quasinav-aggregate --in <dir> --out results/<name>`` takes every run below ``--in``. Each run counts once,
+with one of its evaluations: its own final ``eval.json`` (``"train"``) or a re-evaluation by
+``quasinav-eval`` (``eval/<time>/eval.json``, named by its time); by default the latest, i.e. that of the
+most-trained policy and, among those, the most recent re-evaluation.
+
+Runs are grouped by scenario and by every setting of ``config.yaml`` that differs between the runs, the
+seed and the resume-insensitive keys (:data:`~quasinav.config.compose.RESUME_INSENSITIVE`) aside, so only
+runs that differ in nothing but their seed are averaged. The seed is the unit of replication: episodes are
+averaged within a run first. A variant is named by its algorithm and the fewest differing settings that
+tell it from the others, e.g. ``quasinav (tightening.kind=ucb)``.
 """
 
 from __future__ import annotations
 
 import csv
+import logging
 import os
 import platform
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from omegaconf import OmegaConf
 
 from quasinav.analysis.confidence import format_mean_ci, mean_ci
-from quasinav.evaluation.records import read_json
+from quasinav.config.compose import RESUME_INSENSITIVE, flatten
 from quasinav.evaluation.figures import bars_figure, learning_curves_figure, save_figure
+from quasinav.evaluation.records import dumps, read_json
 from quasinav.training.run_logger import read_metrics
 
-__all__ = ["load_runs", "write_tables", "plot_learning_curves", "plot_ablation_bars"]
+__all__ = ["find_runs", "evaluations", "load_runs", "group_runs", "write_tables", "plot_learning_curves",
+           "plot_ablation_bars"]
+
+log = logging.getLogger(__name__)
 
 # (metric key in eval.json, column title, scale for display)
 TABLE_METRICS = [
@@ -36,65 +48,136 @@ TABLE_METRICS = [
     ("spearman_d_oracle", "Spearman(d, oracle cost)", 1.0),
     ("spearman_route_oracle", "Spearman(route cost, oracle cost)", 1.0),
 ]
+SCENARIO_KEY = "scenario.name"
+UNSET = "unset"  # a key one run's config.yaml lacks (written before the key existed)
 
 
-def load_runs(root) -> list[dict]:
-    """The ``eval.json`` of every training run below ``root`` (a directory with ``metrics.csv``), each with
-    its run directory under ``"run_dir"``. Re-evaluations by ``quasinav-eval`` (``<run>/eval/<time>/``) are
-    not training runs and are left out, so no seed counts twice."""
+def find_runs(root) -> list[Path]:
+    """The training run directories below ``root`` (``root`` itself included), sorted."""
+    return sorted(p.parent for p in Path(root).rglob("config.yaml") if (p.parent / "checkpoints").is_dir())
+
+
+def evaluations(run_dir) -> dict[str, Path]:
+    """A run's ``eval.json`` files by name: ``"train"`` (its own, at the end of training), then each
+    ``quasinav-eval`` re-evaluation by its time stamp, oldest first."""
+    run_dir = Path(run_dir)
+    found = {"train": run_dir / "eval.json"} if (run_dir / "eval.json").is_file() else {}
+    found.update((p.parent.name, p) for p in sorted(run_dir.glob("eval/*/eval.json")))
+    return found
+
+
+def _chosen_evaluation(run_dir: Path, evaluation: str) -> tuple[str, dict] | None:
+    found = evaluations(run_dir)
+    if evaluation != "latest":
+        if evaluation not in found:
+            raise FileNotFoundError(f"{run_dir} has no evaluation {evaluation!r} (it has: {', '.join(found)})")
+        return evaluation, read_json(found[evaluation])
+    records = [(name, read_json(path)) for name, path in found.items()]
+    # the most-trained policy first (a run resumed after a re-evaluation), then the most recent evaluation
+    return max(records, key=lambda item: (item[1].get("frames", 0), list(found).index(item[0])), default=None)
+
+
+def load_runs(root, evaluation: str = "latest") -> list[dict]:
+    """One record per training run below ``root``: the chosen evaluation's ``eval.json`` plus ``run_dir``,
+    ``evaluation`` (its name, see :func:`evaluations`) and ``config`` (the run's flattened ``config.yaml``).
+
+    ``evaluation``: ``"latest"``, ``"train"`` or a re-evaluation's time stamp (every run must have it).
+    Runs without any evaluation (stopped early) are left out with a warning.
+    """
     runs = []
-    for path in sorted(Path(root).rglob("eval.json")):
-        if not (path.parent / "metrics.csv").exists():
+    for run_dir in find_runs(root):
+        chosen = _chosen_evaluation(run_dir, evaluation)
+        if chosen is None:
+            log.warning("%s has no evaluation yet: left out", run_dir)
             continue
-        record = read_json(path)
-        record["run_dir"] = str(path.parent)
-        runs.append(record)
+        name, record = chosen
+        runs.append(dict(record, run_dir=str(run_dir), evaluation=name,
+                         config=flatten(OmegaConf.load(run_dir / "config.yaml"))))
     if not runs:
-        raise FileNotFoundError(f"no eval.json of a training run (next to metrics.csv) found below {root}")
+        raise FileNotFoundError(f"no evaluated training run (config.yaml, checkpoints/, eval.json) below {root}")
     return runs
 
 
-def _groups(runs) -> dict[tuple[str, str, str], list[dict]]:
-    groups = defaultdict(list)
-    for r in runs:
-        groups[(r["scenario"], r["algo"], r["ablation"])].append(r)
-    return dict(sorted(groups.items()))
+def _text(value) -> str:
+    return value if isinstance(value, str) else dumps(value)
 
 
-def _variant(algo: str, ablation: str) -> str:
-    return algo if ablation == "full" else f"{algo} ({ablation})"
+def _settings(run: dict) -> dict[str, str]:
+    """The settings that make a variant: all of config.yaml but the seed and the resume-insensitive keys."""
+    return {k: _text(v) for k, v in run["config"].items()
+            if k != "seed" and k.split(".")[0] not in RESUME_INSENSITIVE}
+
+
+def _distinguishing(keys: list[str], variants: set[tuple]) -> list[int]:
+    """Indices of the fewest ``keys``, greedily in config order, whose values tell all ``variants`` apart."""
+    shown: list[int] = []
+    for i in range(len(keys)):
+        before = {tuple(v[j] for j in shown) for v in variants}
+        if len({tuple(v[j] for j in [*shown, i]) for v in variants}) > len(before):
+            shown.append(i)
+    return shown
+
+
+def group_runs(runs) -> dict[tuple[str, str], list[dict]]:
+    """``{(scenario, variant label): runs}``, the quasinav variants first; refuses two runs of one variant
+    and seed (they would count as two seeds)."""
+    settings = [_settings(r) for r in runs]
+    keys = [k for k in dict.fromkeys(k for s in settings for k in s)
+            if k != SCENARIO_KEY and len({s.get(k, UNSET) for s in settings}) > 1]
+    variants = [tuple(s.get(k, UNSET) for k in keys) for s in settings]
+    shown = [i for i in _distinguishing(keys, set(variants)) if keys[i] != "algo.name"]
+    groups: dict[tuple[str, str], list[dict]] = {}
+    seen: dict[tuple, str] = {}
+    for run, s, variant in zip(runs, settings, variants):
+        scenario, algo = s[SCENARIO_KEY], s["algo.name"]
+        twin = seen.setdefault((scenario, variant, run["config"]["seed"]), run["run_dir"])
+        if twin != run["run_dir"]:
+            raise ValueError(f"{twin} and {run['run_dir']} have the same settings and seed: keep one of them")
+        details = ", ".join(f"{keys[i]}={variant[i]}" for i in shown)
+        groups.setdefault((scenario, f"{algo} ({details})" if details else algo), []).append(run)
+    return dict(sorted(groups.items(), key=lambda item: (item[0][0], not item[0][1].startswith("quasinav"),
+                                                         item[0][1])))
+
+
+def _evaluated(rs) -> str:
+    """``"10 × pybullet"``: the episodes and backend of each run's evaluation (all distinct ones)."""
+    return ", ".join(sorted({f"{r['episodes']} × {r['backend']}" for r in rs}))
 
 
 def write_tables(runs, out: Path, command: str) -> list[Path]:
     """Write the Table I layout (metrics x methods, scenarios as columns) and the Table II layout
     (configurations x success/energy/safety) as markdown and csv; returns the written paths."""
+    groups = group_runs(runs)
     out.mkdir(parents=True, exist_ok=True)
-    groups = _groups(runs)
-    scenarios = sorted({k[0] for k in groups})
-    variants = sorted({(k[1], k[2]) for k in groups}, key=lambda v: (v[0] != "quasinav", v))
-    seeds = sorted({r["seed"] for r in runs})
+    scenarios = list(dict.fromkeys(k[0] for k in groups))
+    variants = list(dict.fromkeys(k[1] for k in groups))
+    seeds = sorted({r["config"]["seed"] for r in runs})
     frames = sorted({r.get("frames", 0) for r in runs})
     header = [
         f"Command: `{command}`",
-        f"Machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()}; evaluated in "
-        f"{', '.join(sorted({r['backend'] for r in runs}))}; seeds {seeds}; "
-        f"{sorted({r['episodes'] for r in runs})} held-out episodes per run; training frames {frames}.",
-        "Cells: mean ± 95% Student-t half-width over seeds (n = number of seeds).",
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()}; seeds {seeds}; "
+        f"training frames {frames}; evaluations used: {', '.join(sorted({r['evaluation'] for r in runs}))} "
+        f"(\"train\": the run's own, a time: a quasinav-eval re-evaluation).",
+        "Variants: runs grouped by every config.yaml setting that differs between them (seed and "
+        f"{', '.join(RESUME_INSENSITIVE)} aside), named by the settings that tell them apart.",
+        "Cells: mean ± 95% Student-t half-width over seeds (n = number of seeds); each seed's value is the mean "
+        "over its held-out episodes (episodes × backend per run in the Evaluation row/column).",
         "",
     ]
     md = ["# Method comparison (paper Table I layout)", "", *header,
           "| metric | method | " + " | ".join(scenarios) + " |", "|---|---|" + "---|" * len(scenarios)]
-    rows_csv = [["metric", "method", "scenario", "mean", "ci95_half_width", "n_seeds"]]
+    md += [f"| Evaluation | {v} | " + " | ".join(_evaluated(groups.get((sc, v), [])) or "n/a" for sc in scenarios)
+           + " |" for v in variants]
+    rows_csv = [["metric", "method", "scenario", "mean", "ci95_half_width", "n_seeds", "evaluation"]]
     for key, title, scale in TABLE_METRICS:
-        for algo, ablation in variants:
+        for variant in variants:
             cells = []
             for sc in scenarios:
-                vals = [r["metrics"].get(key, np.nan) * scale for r in groups.get((sc, algo, ablation), [])]
-                vals = [v for v in vals if v is not None]
+                rs = groups.get((sc, variant), [])
+                vals = [r["metrics"].get(key, np.nan) * scale for r in rs]
                 cells.append(format_mean_ci(vals, digits=2 if scale == 1.0 and key != "energy_per_straight_m" else 1))
-                m, h, n = mean_ci(vals)
-                rows_csv.append([key, _variant(algo, ablation), sc, m, h, n])
-            md.append(f"| {title} | {_variant(algo, ablation)} | " + " | ".join(cells) + " |")
+                rows_csv.append([key, variant, sc, *mean_ci(vals), _evaluated(rs)])
+            md.append(f"| {title} | {variant} | " + " | ".join(cells) + " |")
     paths = [out / "table_methods.md", out / "table_methods.csv"]
     paths[0].write_text("\n".join(md) + "\n")
     with open(paths[1], "w", newline="") as f:
@@ -107,14 +190,13 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
                      ("violation_rate", "Safety Violations (%)", 100.0, 1)]
     md2 = ["# Ablations (paper Table II layout)", "", *header]
     for sc in scenarios:
-        md2 += [f"## {sc}", "", "| configuration | " + " | ".join(c[1] for c in ablation_cols) + " |",
-                "|---|" + "---|" * len(ablation_cols)]
-        for (s, algo, ablation), rs in groups.items():
+        md2 += [f"## {sc}", "", "| configuration | Evaluation | " + " | ".join(c[1] for c in ablation_cols) + " |",
+                "|---|---|" + "---|" * len(ablation_cols)]
+        for (s, variant), rs in groups.items():
             if s == sc:
-                md2.append(f"| {_variant(algo, ablation)} | " + " | ".join(
+                md2.append(f"| {variant} | {_evaluated(rs)} | " + " | ".join(
                     format_mean_ci([r["metrics"].get(k, np.nan) * scale for r in rs], digits)
-                    for k, _, scale, digits in ablation_cols)
-                    + " |")
+                    for k, _, scale, digits in ablation_cols) + " |")
         md2.append("")
     paths.append(out / "table_ablations.md")
     paths[-1].write_text("\n".join(md2))
@@ -124,24 +206,23 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
 def plot_learning_curves(runs, out: Path, key: str = "train/success_rate") -> Path:
     """Mean ± one std across seeds of ``key`` against training frames, one panel per scenario."""
     panels: dict[str, dict] = {}
-    for (sc, algo, ablation), rs in _groups(runs).items():
-        curves = [c for c in (read_metrics(Path(r["run_dir"]) / "metrics.csv").get(key, []) for r in rs) if c]
+    for (sc, variant), rs in group_runs(runs).items():
+        paths = [Path(r["run_dir"]) / "metrics.csv" for r in rs]
+        curves = [c for c in (read_metrics(p).get(key, []) for p in paths if p.is_file()) if c]
         if curves:
             length = min(len(c) for c in curves)
             steps = np.array([step for step, _ in curves[0][:length]])
             values = np.array([[value for _, value in c[:length]] for c in curves])
-            panels.setdefault(sc, {})[_variant(algo, ablation)] = (steps, values)
+            panels.setdefault(sc, {})[variant] = (steps, values)
     return save_figure(learning_curves_figure(panels, key), out / f"curves_{key.replace('/', '_')}.png")
 
 
 def plot_ablation_bars(runs, out: Path) -> Path:
     """Bars with 95% CIs of success, energy per metre of progress and violations per configuration."""
-    groups = _groups(runs)
+    groups = group_runs(runs)
     cols = [("success_rate", "success (%)", 100.0), ("energy_per_progress_m", "J per m of progress", 1.0),
             ("violation_rate", "violations (% steps)", 100.0)]
-    labels = [f"{s}\n{_variant(a, b)}" for s, a, b in groups]
+    labels = [f"{s}\n{variant}" for s, variant in groups]
     columns = [(title, [mean_ci([r["metrics"].get(key, np.nan) * scale for r in rs])[:2] for rs in groups.values()])
                for key, title, scale in cols]
     return save_figure(bars_figure(labels, columns), out / "ablation_bars.png")
-
-

@@ -1,28 +1,37 @@
-"""``quasinav-aggregate``: turn a sweep's run directories into results tables (mean ± 95% CI over seeds) and
-figures (:mod:`quasinav.analysis.aggregate`).
+"""quasinav-aggregate: turn the training runs below a folder (a sweep, or any folder of runs) into results
+tables, mean ± 95% CI over seeds, and figures.
 
-Example::
+Runs are grouped by every config.yaml setting that differs between them (the seed and the resume-insensitive
+keys aside) and named by the settings that tell them apart; each run counts once, with its latest evaluation
+(its own, or a later quasinav-eval re-evaluation) unless --eval picks another.
 
-    quasinav-aggregate --in outputs/sweeps/table2/20261212-101500 --out results/table2
+    quasinav-aggregate --in outputs/sweeps/tightening/20261212-101500 --out results/tightening
+    quasinav-aggregate --in outputs/runs --out results/runs --eval train    # the evaluations made by training
 """
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 from quasinav.analysis.aggregate import load_runs, plot_ablation_bars, plot_learning_curves, write_tables
+from quasinav.cli.arguments import parser_for
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description="Aggregate a sweep's eval.json files into results tables/figures.")
-    parser.add_argument("--in", dest="inputs", type=Path, required=True, help="sweep (or runs) directory")
-    parser.add_argument("--out", type=Path, required=True, help="results directory to write")
-    parser.add_argument("--command", default=None, help="the sweep command to record in the tables")
+    parser = parser_for("quasinav-aggregate", __doc__)
+    parser.add_argument("--in", dest="inputs", type=Path, required=True, help="a folder of runs (searched below)")
+    parser.add_argument("--out", type=Path, required=True, help="the results folder to write")
+    parser.add_argument("--eval", dest="evaluation", default="latest",
+                        help="which evaluation of each run: latest, train (its own) or a re-evaluation's time stamp")
+    parser.add_argument("--command", default=None, help="the sweep command to record in the tables "
+                        "(default: this quasinav-aggregate command)")
     args = parser.parse_args(argv)
-    runs = load_runs(args.inputs)
-    command = args.command or f"quasinav-aggregate --in {args.inputs} --out {args.out}"
-    paths = write_tables(runs, args.out, command)
+    command = args.command or f"quasinav-aggregate --in {args.inputs} --out {args.out} --eval {args.evaluation}"
+    try:
+        runs = load_runs(args.inputs, args.evaluation)
+        paths = write_tables(runs, args.out, command)
+    except (FileNotFoundError, ValueError) as err:
+        parser.exit(1, f"quasinav-aggregate: {err}\n")
     paths += [plot_learning_curves(runs, args.out), plot_ablation_bars(runs, args.out)]
     print((args.out / "table_ablations.md").read_text())
     for p in paths:
