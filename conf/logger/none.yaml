@@ -1,2 +1,2 @@
-# metrics.csv is still written; nothing else.
+# No metrics logging (neither metrics.csv nor wandb): for tests and quick checks. eval.json is still written.
 backend: none

@@ -79,8 +79,7 @@ def main(argv=None) -> None:
     start = time.perf_counter()
     cfg = compose_config("train", ["experiment=demo", *args.override])
     result = run(cfg, args.out / "run")
-    torch.manual_seed(cfg.eval.seed)
-    random = evaluate_policy(cfg, random_policy_for, args.out / "random")
+    random = evaluate_policy(cfg, random_policy_for, args.out / "random", policy_id="random-uniform")
     learned = result["eval"]
     heading = (f"{option(cfg.scenario.name)} scenario, {learned['episodes']} held-out episodes in "
                f"{learned['backend']}, after {result['frames']} training frames ({result['iterations']} iterations, "

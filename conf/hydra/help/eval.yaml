@@ -13,6 +13,8 @@ template: |
     eval.episodes    how many held-out episodes (map seeds scenario.eval_map_offset + k)
     eval.max_steps   control steps per episode before it is cut off
     eval.seed        seed of the held-out start/goal draws
+    eval.workers     evaluation processes (null: the cores this process may use; 1: in-process)
+    eval.episode_timeout_s  wall-clock limit of one episode in a worker (a hung worker is killed, the others go on)
 
   == Examples ==
     quasinav-eval run_dir=outputs/runs/hill/quasinav-full/seed0/<time>                   # the run's own eval settings
