@@ -16,7 +16,13 @@ def _brute_force_edges(sc):
     """Edge list built cell by cell, from scalar calls of the energy model and the removal rules."""
     t, safety, model = sc.terrain, sc.safety, EnergyModel()
     nx, ny = t.shape
-    safe = lambda i, j: t.slope[i, j] <= math.radians(safety.unsafe_slope_deg) and not t.obstacle_mask[i, j]
+    xs, ys = t.xy_of(np.arange(t.shape[0]), np.arange(t.shape[1]))
+    half_width = 0.670 / 2  # the Husky's overall width: its centre keeps this far from every rock
+
+    def clear(i, j):
+        return all(math.hypot(xs[i] - ox, ys[j] - oy) > r + half_width for ox, oy, r in t.obstacles)
+
+    safe = lambda i, j: t.slope[i, j] <= math.radians(safety.unsafe_slope_deg) and clear(i, j)  # noqa: E731
     offsets = [(a, b) for a in range(-2, 3) for b in range(-2, 3) if (a, b) != (0, 0) and {abs(a), abs(b)} != {2}
                and not (abs(a) == 2 and b == 0) and not (a == 0 and abs(b) == 2)]
     assert len(offsets) == 16

@@ -19,6 +19,7 @@ class RobotConstants:
     wheel_radius: float = 0.17775  # m (the pybullet_data URDF)
     track: float = 0.571  # m, wheel centre to wheel centre across
     wheelbase: float = 0.512  # m
+    width: float = 0.670  # m, overall (Clearpath's A200 datasheet); planners keep half of it clear of obstacles
     v_max: float = 1.0  # m/s
     omega_max: float = 2.0  # rad/s
     a_max: float = 3.0  # m/s^2

@@ -2,8 +2,10 @@
 
 Nodes are map samples (optionally every ``stride``-th); edges go to the 8 or 16 nearest directions.
 An edge u->v costs either the analytic energy (J) of driving it at nominal speed, or the scenario's paper
-cost. Unsafe cells (slope over the limit, obstacles) lose all their edges, and so do edges whose pitch
-or side-slope (roll) along the move exceeds the unsafe limits -- removal depends on direction.
+cost. Unsafe cells (slope over the limit, and every cell within ``clearance`` -- by default half the Husky's
+width -- of an obstacle, so that a route never asks the robot's body to pass through a rock) lose all their
+edges, and so do edges whose pitch or side-slope (roll) along the move exceeds the unsafe limits -- removal
+depends on direction.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 
+from quasinav.costs.constants import RobotConstants
 from quasinav.costs.energy import EnergyModel
 from quasinav.costs.scenario_costs import Transition
 from quasinav.terrain.scenarios import Scenario
@@ -21,6 +24,7 @@ from quasinav.terrain.scenarios import Scenario
 __all__ = ["CostGraph", "build_cost_graph", "edge_offsets", "OBJECTIVES"]
 
 OBJECTIVES = ("energy", "scenario")
+ROBOT_HALF_WIDTH = RobotConstants().width / 2  # the clearance kept from obstacles
 
 
 def edge_offsets(connectivity: int) -> np.ndarray:
@@ -59,12 +63,12 @@ class CostGraph:
         return min(a, self.shape[0] - 1) * self.shape[1] + min(b, self.shape[1] - 1)
 
 
-def _edge_transitions(scenario: Scenario, stride: int, offsets: np.ndarray):
+def _edge_transitions(scenario: Scenario, stride: int, offsets: np.ndarray, clearance: float):
     """Per-edge arrays (source, target, transition, keep) for every in-map offset edge."""
     t = scenario.terrain
     idx = np.arange(0, t.shape[0], stride), np.arange(0, t.shape[1], stride)
     h = t.heights[np.ix_(*idx)].astype(np.float64)
-    safe = ((t.slope <= scenario.safety.unsafe_slope) & ~t.obstacle_mask)[np.ix_(*idx)]
+    safe = ((t.slope <= scenario.safety.unsafe_slope) & ~t.obstacle_clearance_mask(clearance))[np.ix_(*idx)]
     crr = t.rolling_resistance[np.ix_(*idx)].astype(np.float64)
     v_soil = t.nominal_speed[np.ix_(*idx)].astype(np.float64)
     grain = None if scenario.grain is None else scenario.grain[np.ix_(*idx)].astype(np.float64)
@@ -122,18 +126,21 @@ def edge_energy(scenario: Scenario, tr: Transition, directional: bool, model: En
 
 
 def build_cost_graph(
-    scenario: Scenario, objective: str = "energy", connectivity: int = 16, stride: int = 1
+    scenario: Scenario, objective: str = "energy", connectivity: int = 16, stride: int = 1,
+    clearance: float = ROBOT_HALF_WIDTH,
 ) -> CostGraph:
     """Build the directed cost graph of ``scenario``.
 
     ``objective="energy"`` weights edges by the analytic energy in J (the oracle's default);
     ``"scenario"`` by the scenario's paper cost (C_energy, C_hill or C_terrain * f_direction).
+    ``clearance`` (m) drops the cells that close to an obstacle (0: only the obstacle itself).
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     if not (isinstance(stride, int) and stride >= 1):
         raise ValueError(f"stride must be a positive integer, got {stride!r}")
-    src, dst, tr, shape, xy, safe, directional = _edge_transitions(scenario, stride, edge_offsets(connectivity))
+    src, dst, tr, shape, xy, safe, directional = _edge_transitions(scenario, stride, edge_offsets(connectivity),
+                                                                    clearance)
     if objective == "energy":
         weight = edge_energy(scenario, tr, directional)
     else:

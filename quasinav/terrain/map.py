@@ -216,10 +216,23 @@ class TerrainMap:
     @cached_property
     def obstacle_mask(self) -> np.ndarray:
         """``(Nx, Ny)`` bool: cells whose sample point lies inside an obstacle."""
+        return self.obstacle_clearance_mask(0.0)
+
+    def obstacle_clearance_mask(self, clearance: float) -> np.ndarray:
+        """``(Nx, Ny)`` bool: cells whose sample point lies within ``clearance`` metres of an obstacle (its
+        radius grown by ``clearance``): where the centre of a robot of half-width ``clearance`` cannot go.
+
+        Example:
+            >>> t = TerrainMap(np.zeros((9, 9)), np.zeros((9, 9), int), 0.5, obstacles=np.array([[0.0, 0.0, 0.4]]))
+            >>> int(t.obstacle_clearance_mask(0.0).sum()), int(t.obstacle_clearance_mask(0.6).sum())
+            (1, 13)
+        """
+        if not clearance >= 0:
+            raise ValueError(f"clearance must be >= 0, got {clearance}")
         xs, ys = self.xy_of(np.arange(self.shape[0]), np.arange(self.shape[1]))
         mask = np.zeros(self.shape, dtype=bool)
         for ox, oy, rad in self.obstacles:
-            mask |= (xs[:, None] - ox) ** 2 + (ys[None, :] - oy) ** 2 <= rad**2
+            mask |= (xs[:, None] - ox) ** 2 + (ys[None, :] - oy) ** 2 <= (rad + clearance) ** 2
         return mask
 
     @cached_property

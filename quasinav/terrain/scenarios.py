@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from quasinav.costs.constants import SafetyConfig, ScenarioCostConfig
+from quasinav.costs.constants import RobotConstants, SafetyConfig, ScenarioCostConfig
 from quasinav.costs.scenario_costs import SCENARIO_KINDS, ScenarioCosts
 from quasinav.terrain.map import TerrainMap
 from quasinav.terrain.soils import soil_index
@@ -80,8 +80,10 @@ class Scenario:
 
     @property
     def free_mask(self) -> np.ndarray:
-        """Cells a start or goal may occupy: safe slope, no obstacle."""
-        return (self.terrain.slope <= self.safety.unsafe_slope) & ~self.terrain.obstacle_mask
+        """Cells a start or goal may occupy: safe slope, and the robot's body clear of every obstacle (the
+        planners' rule, :func:`~quasinav.planning.build_cost_graph`)."""
+        clearance = RobotConstants().width / 2
+        return (self.terrain.slope <= self.safety.unsafe_slope) & ~self.terrain.obstacle_clearance_mask(clearance)
 
     def effective_crr(self, x, y, heading):
         """Rolling resistance felt when driving with ``heading`` at (x, y): Crr(s), times f_direction on grain."""
