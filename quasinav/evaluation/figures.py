@@ -27,7 +27,7 @@ from matplotlib.patches import Circle, Patch
 from quasinav.terrain.soils import SOIL_NAMES
 
 __all__ = ["SOIL_COLOURS", "ROUTE_COLOURS", "draw_scenario", "scenario_figure", "figure_image", "save_figure",
-           "save_scenario_figure", "learning_curves_figure", "bars_figure"]
+           "save_scenario_figure", "learning_curves_figure", "bars_figure", "violation_figure"]
 
 SOIL_COLOURS = ["#6b6b6b", "#b59b6a", "#5f9e4d", "#e3cf8a", "#6b4a2f"]
 UNSAFE_COLOUR = "#d62728"
@@ -137,5 +137,20 @@ def bars_figure(labels: list[str], columns: list[tuple[str, list[tuple[float, fl
                capsize=3, color=ROUTE_COLOURS[0])
         ax.set_xticks(range(len(stats)), labels, fontsize=6, rotation=30, ha="right")
         ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def violation_figure(panels: dict[str, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]) -> Figure:
+    """One panel per key of ``panels`` (a scenario), each a dict label -> (iterations, violation rate, limit):
+    the rate as a line and the limit it was held to dashed, in the same colour."""
+    fig = _new_figure((4.5 * max(len(panels), 1), 3.4))
+    for k, (name, curves) in enumerate(panels.items()):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        for (label, (its, rate, limit)), colour in zip(curves.items(), ROUTE_COLOURS * 4):
+            ax.plot(its, rate, color=colour, label=label)
+            ax.plot(its, limit, color=colour, ls="--", lw=0.8)
+        ax.set(title=f"{name} (dashed: limit)", xlabel="iteration", ylabel="training violation rate")
+        ax.legend(fontsize=7)
     fig.tight_layout()
     return fig

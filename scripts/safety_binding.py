@@ -1,0 +1,41 @@
+"""Record whether the safety constraint binds: ``binding.csv`` (one row per run and iteration), the violation
+figure per tightener, and the held-out table (violations, episodes with a violation, success, energy; 95% CIs).
+
+    quasinav-train -m experiment=binding hydra/launcher=local      # the tightening x seed x scenario grid
+    python scripts/safety_binding.py --in outputs/sweeps/binding/<time> --out results/safety
+
+Last line: ``constraint_active_share_pi_after_5: <share of pi iterations > 5 with the constraint active>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from quasinav.analysis.aggregate import find_runs, load_runs, write_tables
+from quasinav.analysis.safety_binding import binding_rows, plot_binding, write_binding
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--in", dest="inputs", type=Path, required=True, help="sweep (or runs) directory")
+    parser.add_argument("--out", type=Path, default=Path("results/safety"))
+    args = parser.parse_args(argv)
+    rows = binding_rows(find_runs(args.inputs))
+    if not rows:
+        raise SystemExit(f"no CPO-family run (metrics.csv with cpo/case) below {args.inputs}")
+    print(f"wrote {write_binding(rows, args.out / 'binding.csv')} ({len(rows)} rows)")
+    print(f"wrote {plot_binding(rows, args.out / 'violation_vs_iteration.png')}")
+    command = shlex.join(["python", "scripts/safety_binding.py", *(argv if argv is not None else sys.argv[1:])])
+    for path in write_tables(load_runs(args.inputs), args.out, command):
+        print(f"wrote {path}")
+    late = [r["constraint_active"] for r in rows if r["tightening"] == "pi" and r["iteration"] > 5]
+    print(f"constraint_active_share_pi_after_5: {np.mean(late) if late else float('nan'):.3f}")
+
+
+if __name__ == "__main__":
+    main()
