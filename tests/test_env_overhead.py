@@ -1,0 +1,97 @@
+"""The env's per-step bookkeeping computes exactly what it computed before it was optimised.
+
+The recorded SHA-256 fingerprints of every key of short rollouts (PyBullet and twin backends, all
+three scenario kinds, two maps each, clipped random actions, episode ends and a partial reset), recorded
+in ``tests/data/env_rollout_fingerprints.json`` on the code of commit 07911b7 (before the env-overhead
+work) with
+
+    git archive 07911b7 quasinav | tar -x -C /tmp/base
+    PYTHONPATH=/tmp/base python tests/test_env_overhead.py > tests/data/env_rollout_fingerprints.json
+
+They are bit-level: they hold for the torch and pybullet versions they were
+recorded with (the test skips on others) on x86-64 CPUs; re-record them only for a deliberate change of
+what the env computes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from quasinav.terrain import make_scenario
+
+RECORDED_WITH = {"torch": "2.13", "pybullet": "3.2.7"}
+CASES = {  # name: (backend, scenario kind, num_envs)
+    "husky-undulating": ("husky", "undulating", 4),
+    "husky-hill": ("husky", "hill", 3),
+    "husky-directional": ("husky", "directional", 3),
+    "twin-undulating": ("twin", "undulating", 8),
+    "twin-directional": ("twin", "directional", 8),
+}
+STEPS = 90
+
+
+def make_env(backend: str, kind: str, num_envs: int):
+    from quasinav.envs import HuskyTerrainEnv, TwinTerrainEnv
+
+    maps = [make_scenario(kind, seed, size=64, start_goal_offset=1.5, n_rocks=4, hill_height=2.5, hill_sigma=2.0)
+            for seed in (0, 1)]
+    cls = HuskyTerrainEnv if backend == "husky" else TwinTerrainEnv
+    return cls(maps, num_envs=num_envs, seed=3, max_steps=40, start_yaw_noise=0.6)
+
+
+def play(env) -> TensorDict:
+    """``STEPS`` steps of clipped-random actions via ``step_and_maybe_reset``, a partial reset at step 7."""
+    g = torch.Generator().manual_seed(0)
+    n = env.batch_size[0]
+    td, out = env.reset(), []
+    for t in range(STEPS):
+        td["action"] = torch.rand(n, 2, generator=g) * torch.tensor([1.0, 1.6]) - torch.tensor([-0.4, 0.8])
+        step, td = env.step_and_maybe_reset(td)
+        out.append(step.clone())
+        if t == 7:
+            td["_reset"] = (torch.arange(n) % 2 == 1)[:, None]
+            td = env.reset(td)
+    return torch.stack(out)
+
+
+def fingerprint(rollout: TensorDict) -> dict[str, str]:
+    """SHA-256 (first 16 hex digits) of each key's dtype, shape and bytes."""
+    out = {}
+    for key in sorted(rollout.keys(True, True), key=str):
+        value = rollout[key].contiguous()
+        digest = hashlib.sha256(f"{value.dtype} {tuple(value.shape)}".encode() + value.numpy().tobytes())
+        out["/".join(key) if isinstance(key, tuple) else key] = digest.hexdigest()[:16]
+    return out
+
+
+def record() -> dict[str, dict[str, str]]:
+    prints = {}
+    for name, case in CASES.items():
+        env = make_env(*case)
+        prints[name] = fingerprint(play(env))
+        env.close()
+    return prints
+
+
+RECORDED = Path(__file__).parent / "data" / "env_rollout_fingerprints.json"
+
+
+@pytest.mark.skipif(any(not importlib.metadata.version(name).startswith(version)
+                        for name, version in RECORDED_WITH.items()), reason=f"recorded with {RECORDED_WITH}")
+@pytest.mark.parametrize("name", list(CASES))
+def test_rollout_is_bit_identical_to_the_recorded_one(name):
+    env = make_env(*CASES[name])
+    got = fingerprint(play(env))
+    env.close()
+    assert got == json.loads(RECORDED.read_text())[name]
+
+
+if __name__ == "__main__":
+    print(json.dumps(record(), indent=4))
