@@ -1,4 +1,4 @@
-"""The env's per-step bookkeeping computes exactly what it computed before it was optimised.
+"""The env's optimised per-step bookkeeping computes exactly what it computed before; PyBullet loads lazily.
 
 The recorded SHA-256 fingerprints of every key of short rollouts (PyBullet and twin backends, all
 three scenario kinds, two maps each, clipped random actions, episode ends and a partial reset), recorded
@@ -18,6 +18,9 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -91,6 +94,41 @@ def test_rollout_is_bit_identical_to_the_recorded_one(name):
     got = fingerprint(play(env))
     env.close()
     assert got == json.loads(RECORDED.read_text())[name]
+
+
+def run_python(code: str) -> subprocess.CompletedProcess:
+    """``code`` in a fresh interpreter at the repository root (so it imports this checkout)."""
+    proc = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parents[1], capture_output=True, text=True,
+                          env={**os.environ, "WANDB_MODE": "disabled"}, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc
+
+
+def test_twin_only_import_loads_no_pybullet_and_prints_nothing():
+    proc = run_python("import sys, quasinav.envs\n"
+                      "from quasinav.envs import TwinTerrainEnv\n"
+                      "TwinTerrainEnv('hill', num_envs=2).rollout(2)\n"
+                      "assert 'pybullet' not in sys.modules, sorted(m for m in sys.modules if 'bullet' in m)")
+    assert proc.stdout == "" and proc.stderr == ""
+
+
+def test_pybullet_names_and_gym_ids_load_on_first_use():
+    proc = run_python("import sys, gymnasium, quasinav.envs\n"
+                      "assert 'pybullet' not in sys.modules\n"
+                      "from quasinav.envs import HuskyTerrainEnv, HuskyWorld, PhysicsSettings, make_parallel_husky_env\n"
+                      "from quasinav.envs.husky_pybullet import HuskyTerrainEnv as defined\n"
+                      "assert HuskyTerrainEnv is defined and 'pybullet' in sys.modules\n"
+                      "env = gymnasium.make('QuasiNav/Directional-v0', max_steps=2)\n"
+                      "obs, _ = env.reset(seed=0)\n"
+                      "print(obs['pose'].shape)")
+    assert proc.stdout == "(4,)\n" and "pybullet build time" in proc.stderr
+
+
+def test_unknown_name_is_an_attribute_error():
+    import quasinav.envs
+
+    with pytest.raises(AttributeError, match="HuskyTerrainEnvv"):
+        quasinav.envs.HuskyTerrainEnvv
 
 
 if __name__ == "__main__":

@@ -1,5 +1,7 @@
 """`QuasiNavGymEnv`: a single :class:`~quasinav.envs.HuskyTerrainEnv` behind the gymnasium API.
 
+This module imports no pybullet (the env class loads on construction), so registering the ids is free.
+
 Registered as ``QuasiNav/Undulating-v0``, ``QuasiNav/Hill-v0`` and ``QuasiNav/Directional-v0`` (the env's
 own ``max_steps`` truncates; no extra ``TimeLimit``). Observations are a ``Dict`` of the raw keys; ``info``
 holds ``cost``, ``unsafe``, ``energy``, ``wheel_energy``, ``paper_reward``, ``success`` and
@@ -20,7 +22,6 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from quasinav.envs.husky_pybullet import HuskyTerrainEnv
 from quasinav.terrain import SOILS
 
 __all__ = ["QuasiNavGymEnv", "OBSERVATION_KEYS", "INFO_KEYS", "register_envs"]
@@ -48,6 +49,8 @@ class QuasiNavGymEnv(gymnasium.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
+        from quasinav.envs.husky_pybullet import HuskyTerrainEnv  # here, not at the top: registering needs no pybullet
+
         self.env = HuskyTerrainEnv(scenario, num_envs=1, seed=seed, **settings)
         spec = self.env.observation_spec
         self.observation_space = spaces.Dict({k: _space(k, tuple(spec[k].shape[1:])) for k in OBSERVATION_KEYS})
