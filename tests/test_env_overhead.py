@@ -19,6 +19,7 @@ import hashlib
 import importlib.metadata
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -40,21 +41,21 @@ CASES = {  # name: (backend, scenario kind, num_envs)
 STEPS = 90
 
 
-def make_env(backend: str, kind: str, num_envs: int):
+def make_env(backend: str, kind: str, num_envs: int, **kwargs):
     from quasinav.envs import HuskyTerrainEnv, TwinTerrainEnv
 
     maps = [make_scenario(kind, seed, size=64, start_goal_offset=1.5, n_rocks=4, hill_height=2.5, hill_sigma=2.0)
             for seed in (0, 1)]
     cls = HuskyTerrainEnv if backend == "husky" else TwinTerrainEnv
-    return cls(maps, num_envs=num_envs, seed=3, max_steps=40, start_yaw_noise=0.6)
+    return cls(maps, num_envs=num_envs, seed=3, max_steps=40, start_yaw_noise=0.6, **kwargs)
 
 
-def play(env) -> TensorDict:
-    """``STEPS`` steps of clipped-random actions via ``step_and_maybe_reset``, a partial reset at step 7."""
+def play(env, steps: int = STEPS) -> TensorDict:
+    """``steps`` steps of clipped-random actions via ``step_and_maybe_reset``, a partial reset at step 7."""
     g = torch.Generator().manual_seed(0)
     n = env.batch_size[0]
     td, out = env.reset(), []
-    for t in range(STEPS):
+    for t in range(steps):
         td["action"] = torch.rand(n, 2, generator=g) * torch.tensor([1.0, 1.6]) - torch.tensor([-0.4, 0.8])
         step, td = env.step_and_maybe_reset(td)
         out.append(step.clone())
@@ -129,6 +130,64 @@ def test_unknown_name_is_an_attribute_error():
 
     with pytest.raises(AttributeError, match="HuskyTerrainEnvv"):
         quasinav.envs.HuskyTerrainEnvv
+
+
+def run_gpu_check(*args: str) -> list[str]:
+    """The ``name: value`` lines that ``scripts/gpu_check.py`` prints (torchrl's log lines left out)."""
+    proc = run_python(f"import sys; sys.path.insert(0, 'scripts'); import gpu_check; gpu_check.main({list(args)!r})")
+    return [line for line in proc.stdout.splitlines() if re.fullmatch(r"\w+: .+", line)]
+
+
+@pytest.mark.slow
+def test_gpu_check_runs_on_the_cpu():
+    lines = run_gpu_check("--device", "cpu", "--num-envs", "64", "--max-steps", "10", "--seconds", "0.5")
+    values = dict(line.split(": ", 1) for line in lines)
+    assert lines[-1].startswith("twin_cpu_steps_per_s_64: ")
+    assert float(values["twin_cpu_steps_per_s_64"]) > 0 and float(values["train_frames_per_s_cpu_64"]) > 0
+    assert 64 <= int(values["train_iteration_frames"]) <= 64 * 10
+
+
+needs_cuda = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+
+
+@needs_cuda
+@pytest.mark.parametrize("kind", ["undulating", "directional"])
+def test_twin_on_cuda_follows_the_cpu_twin(kind):
+    """Same episodes and actions (episode ends and a partial reset included) on both devices: float32 kernels
+    differ in the last bits, so values agree to 1e-3 and the nearest-cell patches in all but a few samples."""
+    on_cuda = play(make_env("twin", kind, 8, device="cuda"), steps=20)
+    on_cpu = play(make_env("twin", kind, 8), steps=20)
+    assert on_cuda.device.type == "cuda"
+    for key in on_cpu.keys(True, True):
+        got, expected = on_cuda[key].cpu(), on_cpu[key]
+        if key[-1] in ("class_patch", "obstacle_patch"):
+            assert (got != expected).float().mean() <= 1e-3, key
+        elif expected.is_floating_point():
+            torch.testing.assert_close(got, expected, rtol=1e-3, atol=1e-3, msg=str(key))
+        else:
+            assert torch.equal(got, expected), key
+
+
+@needs_cuda
+def test_twin_with_features_on_cuda():
+    from torchrl.envs import TransformedEnv
+    from torchrl.envs.utils import check_env_specs
+
+    from quasinav.transforms import TerrainFeatures
+
+    base = make_env("twin", "hill", 4, device="cuda")
+    env = TransformedEnv(base, TerrainFeatures.for_env(base))
+    check_env_specs(env)
+    rollout = play(env, steps=12)
+    features = rollout["next", env.transform.out_keys[0]]
+    assert features.device.type == "cuda" and torch.isfinite(features).all()
+
+
+@needs_cuda
+@pytest.mark.slow
+def test_gpu_check_runs_on_cuda():
+    lines = run_gpu_check("--num-envs", "256", "--max-steps", "10", "--seconds", "0.5")
+    assert lines[-1].startswith("twin_cuda_steps_per_s_256: ") and float(lines[-1].split(": ")[1]) > 0
 
 
 if __name__ == "__main__":
