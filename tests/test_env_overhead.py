@@ -97,6 +97,31 @@ def test_rollout_is_bit_identical_to_the_recorded_one(name):
     assert got == json.loads(RECORDED.read_text())[name]
 
 
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_map_stack_lookups_match_the_terrain_maps(dtype):
+    """The batched nearest-cell index and inner-bounds test against the numpy TerrainMap, on three maps."""
+    from quasinav.envs import MapStack
+
+    scenarios = [make_scenario("directional", seed, size=48) for seed in range(3)]
+    stack = MapStack(scenarios)
+    x_min, x_max, y_min, y_max = stack.extent
+    g = torch.Generator().manual_seed(0)
+    xy = torch.rand(3, 400, 2, generator=g, dtype=dtype) * (x_max - x_min + 4) + x_min - 2  # some off the map
+    xy[:, :4] = torch.tensor([[x_min, y_min], [x_max, y_max], [x_min + 2, y_max - 2], [0.0, 0.0]], dtype=dtype)
+    ids = torch.arange(3)[:, None].expand(3, 400)
+    for k, sc in enumerate(scenarios):
+        x, y = xy[k, :, 0].double().numpy(), xy[k, :, 1].double().numpy()
+        for name in ("classes", "friction", "grain"):
+            field = sc.grain if name == "grain" else getattr(sc.terrain, name)
+            expected = torch.as_tensor(sc.terrain.sample(field, x, y)).to(stack.fields[name].dtype)
+            assert torch.equal(stack.cell(name, xy, ids)[k], expected), name
+        for margin in (0.0, 2.0):
+            expected = torch.as_tensor(sc.terrain.in_bounds(x, y, margin))
+            assert torch.equal(stack.inside(xy[k], margin), expected)
+    with pytest.raises(ValueError, match="'friction'"):
+        stack.cell("friction")
+
+
 def run_python(code: str) -> subprocess.CompletedProcess:
     """``code`` in a fresh interpreter at the repository root (so it imports this checkout)."""
     proc = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parents[1], capture_output=True, text=True,
@@ -116,7 +141,8 @@ def test_twin_only_import_loads_no_pybullet_and_prints_nothing():
 def test_pybullet_names_and_gym_ids_load_on_first_use():
     proc = run_python("import sys, gymnasium, quasinav.envs\n"
                       "assert 'pybullet' not in sys.modules\n"
-                      "from quasinav.envs import HuskyTerrainEnv, HuskyWorld, PhysicsSettings, make_parallel_husky_env\n"
+                      "from quasinav.envs import HuskyTerrainEnv, HuskyWorld, PhysicsSettings\n"
+                      "from quasinav.envs import make_parallel_husky_env\n"
                       "from quasinav.envs.husky_pybullet import HuskyTerrainEnv as defined\n"
                       "assert HuskyTerrainEnv is defined and 'pybullet' in sys.modules\n"
                       "env = gymnasium.make('QuasiNav/Directional-v0', max_steps=2)\n"

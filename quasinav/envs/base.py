@@ -62,6 +62,11 @@ def _wrap(angle: torch.Tensor) -> torch.Tensor:
     return torch.atan2(torch.sin(angle), torch.cos(angle))
 
 
+def _length(vectors: torch.Tensor) -> torch.Tensor:
+    """Euclidean norm over the last dim: ``Tensor.norm``'s kernel without its Python dispatch layer."""
+    return torch.linalg.vector_norm(vectors, dim=-1)
+
+
 class TerrainNavEnv(EnvBase):
     """Batched goal-reaching on terrain maps; subclasses provide the robot dynamics (see the module docstring).
 
@@ -158,6 +163,7 @@ class TerrainNavEnv(EnvBase):
         lo = torch.tensor([self.settings.v_min, -self.robot.omega_max], device=dev).expand(n, 2)
         hi = torch.tensor([self.robot.v_max, self.robot.omega_max], device=dev).expand(n, 2)
         self.action_spec = Bounded(low=lo.clone(), high=hi.clone(), shape=(n, 2), dtype=f32, device=dev)
+        self._action_bounds = (self.action_spec.space.low, self.action_spec.space.high)  # spec lookups are slow
 
         def unb(*shape):
             return Unbounded(shape=(n, *shape), dtype=f32, device=dev)
@@ -240,7 +246,8 @@ class TerrainNavEnv(EnvBase):
         self._goal_z[ids] = self.maps.height(goals, map_ids)
         self._state[ids] = state
         xy = state["position"][:, :2]
-        self._ground[ids] = self.maps.height(xy, map_ids)
+        heights, cells = self._look()
+        self._ground = heights[:, 0]
         self._steps[ids] = 0
         self._speed[ids] = 0.0
         self._trail[ids] = xy[:, None].expand(-1, self._stuck_steps + 1, 2)
@@ -248,14 +255,14 @@ class TerrainNavEnv(EnvBase):
         self._strides[ids] = 0.0
         zeros = torch.zeros(n, 1, device=dev)
         false = torch.zeros(n, 1, dtype=torch.bool, device=dev)
-        out = self._observe()
+        out = self._observe(heights, cells)
         out.update(
             cost=zeros, unsafe=zeros.clone(), energy=zeros.clone(), paper_reward=zeros.clone(), success=false,
             failure_reason=torch.zeros(n, 1, dtype=torch.long, device=dev),
             done=false.clone(), terminated=false.clone(), truncated=false.clone(),
             **{k: zeros.clone() for k in self.backend_extra_keys},
         )
-        return TensorDict(out, batch_size=self.batch_size, device=dev)
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=dev)  # like torchrl's own envs
 
     @property
     def map_ids(self) -> torch.Tensor:
@@ -267,64 +274,77 @@ class TerrainNavEnv(EnvBase):
         """Each env's goal (x, y) in world metres, (N, 2)."""
         return self._goals.clone()
 
-    def _check_state(self, state: TensorDictBase, env_ids: torch.Tensor) -> None:
-        """Raise ValueError if the backend returned NaN or inf (e.g. a physics blow-up)."""
+    def _check_state(self, state: TensorDictBase, env_ids: torch.Tensor | None = None) -> None:
+        """Raise ValueError if the backend returned NaN or inf (e.g. a physics blow-up); ``env_ids``: its rows."""
         values = [value.reshape(value.shape[0], -1) for value in state.values()]
         if torch.isfinite(torch.cat(values, dim=-1)).all():
             return
+        env_ids = torch.arange(state.shape[0], device=self.device) if env_ids is None else env_ids
         for key, value in zip(state.keys(), values):
             finite = torch.isfinite(value).all(-1)
             if not finite.all():
                 raise ValueError(f"backend state {key!r} is NaN or inf at env index {env_ids[~finite].tolist()}")
 
-    def _observe(self) -> dict:
+    def _look(self, *points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Ground heights and cell indices (N, 1 + len(points) + P*P) under the robots, at each of ``points``
+        (N, 2) and at the egocentric patch samples, in one map query each (small batches pay per query)."""
+        st = self._state
+        xy = st["position"][:, :2]
+        pts = torch.cat([xy[:, None], *(p[:, None] for p in points), self.patch.points(xy, st["yaw"])], dim=1)
+        ids = self._map_ids[:, None].expand(pts.shape[:-1])
+        return self.maps.height(pts, ids), self.maps.index(pts, ids)
+
+    def _observe(self, heights: torch.Tensor, cells: torch.Tensor) -> dict:
+        """The observation keys, with the map lookups of :meth:`_look` at the current state."""
         st = self._state
         xy, yaw = st["position"][:, :2], st["yaw"]
-        delta = self._goals - xy
+        dx, dy = (self._goals - xy).unbind(-1)
         c, s = torch.cos(yaw), torch.sin(yaw)
         dz = self._goal_z - self._ground
-        goal_vector = torch.stack([c * delta[:, 0] + s * delta[:, 1], -s * delta[:, 0] + c * delta[:, 1], dz], -1)
+        goal_vector = torch.stack([c * dx + s * dy, -s * dx + c * dy, dz], -1)
+        patch = -self.patch.size**2
         return {
             "pose": torch.cat([st["position"], yaw[:, None]], dim=-1),
             "velocity": st["velocity"].clone(),
             "attitude": torch.stack([st["roll"], st["pitch"], st["up_z"]], dim=-1),
             "goal_vector": goal_vector,
-            **self.patch.sample(self.maps, xy, yaw, self._map_ids, self._ground),
+            **self.patch.read(self.maps, heights[:, patch:] - heights[:, :1], cells[:, patch:]),
             "heading_history": self._headings.clone(),
             "stride_history": self._strides.clone(),
         }
 
     def _check_action(self, action: torch.Tensor) -> torch.Tensor:
-        finite = torch.isfinite(action).all(-1)
-        if not finite.all():
+        if not torch.isfinite(action).all():
+            finite = torch.isfinite(action).all(-1)
             bad = (~finite).nonzero().squeeze(-1).tolist()
             raise ValueError(f"action contains NaN or inf at env index {bad}: {action[~finite].tolist()}")
-        return action.clamp(self.action_spec.space.low, self.action_spec.space.high)
+        return action.clamp(*self._action_bounds)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         dt, dev = self.settings.control_dt, self.device
         commands = self._check_action(tensordict.get("action").to(dev, torch.float32))
         p0, yaw0, z0 = self._state["position"][:, :2], self._state["yaw"], self._ground
         state = self._backend_step(commands).to(dev)
-        self._check_state(state, torch.arange(self.batch_size[0], device=dev))
+        self._check_state(state)
         self._state = st = state
         ids, maps = self._map_ids, self.maps
         p1 = st["position"][:, :2]
         disp = p1 - p0
-        dd = disp.norm(dim=-1)
+        dd = _length(disp)
         heading = torch.where(dd > 1e-6, torch.atan2(disp[:, 1], disp[:, 0]), st["yaw"])
         mid = (p0 + p1) / 2
-        self._ground = maps.height(p1, ids)
+        heights, cells = self._look(mid)
+        self._ground = heights[:, 0]
         dz = self._ground - z0
-        at_p1, at_mid = maps.index(p1, ids), maps.index(mid, ids)
+        at_p1, at_mid = cells[:, 0], cells[:, 1]
         unsafe = is_unsafe(
-            maps.cell("slope", p1, ids, at_p1), st["pitch"], st["roll"],
-            restricted=maps.cell("obstacle_mask", p1, ids, at_p1) > 0, config=self.safety,
+            maps.cell("slope", index=at_p1), st["pitch"], st["roll"],
+            restricted=maps.cell("obstacle_mask", index=at_p1) > 0, config=self.safety,
         ).float()
         t = Transition(
-            dd=dd, dz=dz, crr=maps.cell("rolling_resistance", mid, ids, at_mid),
-            v_soil=maps.cell("nominal_speed", mid, ids, at_mid), heading=heading,
-            phi=maps.cell("grain", mid, ids, at_mid), dt=dt, unsafe=unsafe,
+            dd=dd, dz=dz, crr=maps.cell("rolling_resistance", index=at_mid),
+            v_soil=maps.cell("nominal_speed", index=at_mid), heading=heading,
+            phi=maps.cell("grain", index=at_mid), dt=dt, unsafe=unsafe,
         )
         cost = self.costs.cost(self.kind, t, validate=False)
         paper_reward = self.costs.reward(self.kind, t, validate=False)
@@ -332,7 +352,7 @@ class TerrainNavEnv(EnvBase):
         energy = self.energy_model.step_energy(
             speed=speed, accel=(speed - self._speed) / dt, omega=_wrap(st["yaw"] - yaw0) / dt,
             pitch=torch.atan2(dz, dd), crr=maps.effective_crr(mid, heading, ids, at_mid),
-            mu=maps.cell("friction", mid, ids, at_mid), dt=dt,
+            mu=maps.cell("friction", index=at_mid), dt=dt,
         )
         self._speed = speed
         self._steps += 1
@@ -341,27 +361,27 @@ class TerrainNavEnv(EnvBase):
         self._strides = torch.cat([dd[:, None], self._strides[:, :-1]], dim=1)
 
         fail = failure_reason(
-            st["pitch"], st["roll"], st["up_z"], progress=(p1 - self._trail[:, 0]).norm(dim=-1),
+            st["pitch"], st["roll"], st["up_z"], progress=_length(p1 - self._trail[:, 0]),
             elapsed=self._steps.float() * dt, off_map=~self.maps.inside(p1, self.edge_margin), config=self.safety,
         )
         failed = fail != int(Failure.NONE)
-        distance = (self._goals - p1).norm(dim=-1)
+        distance = _length(self._goals - p1)
         success = (distance <= self.goal_radius) & ~failed
         terminated = success | failed
         truncated = (self._steps >= self.settings.max_steps) & ~terminated
         s = self.settings
         reward = (
-            paper_reward + s.progress_weight * ((self._goals - p0).norm(dim=-1) - distance)
+            paper_reward + s.progress_weight * (_length(self._goals - p0) - distance)
             + s.goal_bonus * success.float() - s.failure_penalty * failed.float()
         )
-        out = self._observe()
+        out = self._observe(heights, cells)
         out.update(
             reward=reward[:, None], cost=cost[:, None].float(), unsafe=unsafe[:, None], energy=energy[:, None].float(),
             paper_reward=paper_reward[:, None].float(), success=success[:, None], failure_reason=fail[:, None],
             terminated=terminated[:, None], truncated=truncated[:, None], done=(terminated | truncated)[:, None],
             **{k: st[k][:, None].clone() for k in self.backend_extra_keys},
         )
-        return TensorDict(out, batch_size=self.batch_size, device=dev)
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=dev)  # like torchrl's own envs
 
     def close(self, *, raise_if_closed: bool = True):
         self._backend_close()

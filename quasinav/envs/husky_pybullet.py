@@ -32,13 +32,13 @@ __all__ = ["HuskyTerrainEnv", "make_parallel_husky_env"]
 
 def _state_td(rows: list[list[float]]) -> TensorDict:
     a = torch.tensor(rows, dtype=torch.float32).reshape(-1, len(STATE_COLUMNS))
-    col = {name: a[:, i] for i, name in enumerate(STATE_COLUMNS)}
-    return TensorDict(
+    col = STATE_COLUMNS.index
+    return TensorDict._new_unsafe(  # the columns of one fresh tensor: no checks needed (torchrl's envs do the same)
         {
-            "position": a[:, 0:3], "yaw": col["yaw"], "pitch": col["pitch"], "roll": col["roll"], "up_z": col["up_z"],
-            "velocity": a[:, 7:10], "wheel_energy": col["wheel_energy"],
+            "position": a[:, 0:3], "yaw": a[:, col("yaw")], "pitch": a[:, col("pitch")], "roll": a[:, col("roll")],
+            "up_z": a[:, col("up_z")], "velocity": a[:, 7:10], "wheel_energy": a[:, col("wheel_energy")],
         },
-        batch_size=[a.shape[0]],
+        batch_size=[a.shape[0]], device=a.device,
     )
 
 
@@ -65,7 +65,7 @@ class HuskyTerrainEnv(TerrainNavEnv):
         self._worlds: list[HuskyWorld] = []
         super().__init__(scenario, num_envs, seed, env_settings, num_maps, device="cpu")
         self._worlds = [HuskyWorld(self.maps, physics, self.settings.control_dt, self.robot) for _ in range(num_envs)]
-        self._wheel_offsets = torch.as_tensor(wheel_offsets(self.robot))
+        self._wheel_forward, self._wheel_left = torch.as_tensor(wheel_offsets(self.robot)).T.contiguous()
 
     @property
     def worlds(self) -> list[HuskyWorld]:
@@ -78,15 +78,16 @@ class HuskyTerrainEnv(TerrainNavEnv):
                 for i, pose, k, m, c in zip(env_ids.tolist(), poses, map_ids, mu, crr)]
         return _state_td(rows)
 
-    def _wheel_soil(self, xy, yaw, map_ids):
+    def _wheel_soil(self, xy, yaw, map_ids) -> tuple[list, list]:
         """Friction and (grain-scaled) rolling resistance (k, 4) under each wheel of robots at ``xy``, ``yaw``."""
         c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
-        a, b = self._wheel_offsets[:, 0], self._wheel_offsets[:, 1]
+        a, b = self._wheel_forward, self._wheel_left
         wheels = xy[:, None, :] + torch.stack([c * a - s * b, s * a + c * b], dim=-1)  # (k, 4, 2)
         ids = map_ids[:, None].expand(-1, 4)
-        mu = self.maps.cell("friction", wheels, ids)
-        crr = self.maps.effective_crr(wheels, yaw[:, None].expand(-1, 4), ids)
-        return mu.numpy(), crr.numpy()
+        cells = self.maps.index(wheels, ids)
+        mu = self.maps.cell("friction", index=cells)
+        crr = self.maps.effective_crr(wheels, yaw[:, None].expand(-1, 4), ids, cells)
+        return mu.tolist(), crr.tolist()
 
     def _backend_step(self, commands):
         st = self._state

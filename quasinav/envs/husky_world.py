@@ -228,7 +228,7 @@ class HuskyWorld:
 
     def set_soil(self, mu, crr) -> None:
         """Write per-wheel friction ``mu (4,)`` and rolling-resistance coefficients ``crr (4,)`` (order: _WHEELS)."""
-        soil = (tuple(np.asarray(mu, np.float64)), tuple(np.asarray(crr, np.float64)))
+        soil = (tuple(map(float, mu)), tuple(map(float, crr)))
         if soil == self._soil:
             return
         r = self.robot_constants.wheel_radius

@@ -9,9 +9,12 @@ Example:
     >>> import torch
     >>> from quasinav.terrain import make_scenario
     >>> stack = MapStack([make_scenario("hill", seed=0, size=32)])
-    >>> xy = torch.zeros(3, 2)
-    >>> stack.height(xy, torch.zeros(3, dtype=torch.long)).shape
+    >>> xy, ids = torch.zeros(3, 2), torch.zeros(3, dtype=torch.long)
+    >>> stack.height(xy, ids).shape
     torch.Size([3])
+    >>> cells = stack.index(xy, ids)  # one lookup, several fields
+    >>> stack.cell("friction", index=cells).shape, stack.cell("classes", index=cells).dtype
+    (torch.Size([3]), torch.int64)
 """
 
 from __future__ import annotations
@@ -63,6 +66,7 @@ class MapStack:
         self.fields["grain"] = stack(lambda sc: np.zeros(first.shape) if sc.grain is None else sc.grain)
         x_min, x_max, y_min, y_max = first.extent
         self.extent = (x_min, x_max, y_min, y_max)
+        self._cache = {}
 
     def __len__(self) -> int:
         return len(self.scenarios)
@@ -73,29 +77,44 @@ class MapStack:
 
     def index(self, xy: torch.Tensor, map_ids: torch.Tensor) -> torch.Tensor:
         """Flat index into the stacked per-cell fields of the nearest samples of world points (clipped to the map)."""
-        nx, ny = self.shape
-        i = torch.round((xy[..., 0] - self.origin[0]) / self.resolution).long().clamp(0, nx - 1)
-        j = torch.round((xy[..., 1] - self.origin[1]) / self.resolution).long().clamp(0, ny - 1)
-        return map_ids.long() * (nx * ny) + i * ny + j
+        (nx, ny), dev = self.shape, xy.device
+        origin, first, last, strides = self._constants(("grid", xy.dtype, dev), lambda: (
+            torch.tensor(self.origin, dtype=xy.dtype, device=dev), torch.zeros(2, dtype=torch.long, device=dev),
+            torch.tensor([nx - 1, ny - 1], device=dev), torch.tensor([ny, 1], device=dev)))
+        ij = torch.clamp(torch.round((xy - origin) / self.resolution).long(), first, last)
+        return map_ids.long() * (nx * ny) + (ij * strides).sum(-1)
 
-    def cell(self, name: str, xy: torch.Tensor, map_ids: torch.Tensor, index: torch.Tensor | None = None):
+    def _constants(self, key: tuple, make):
+        """``make()``, built once per ``key``: the tensors of Python constants that the queries apply as one op
+        over both coordinates (a batch of a few points pays per op, not per point)."""
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
+
+    def cell(self, name: str, xy: torch.Tensor | None = None, map_ids: torch.Tensor | None = None,
+             index: torch.Tensor | None = None) -> torch.Tensor:
         """Nearest-sample value of per-cell field ``name`` (see ``fields``) at world points, clipped to the map.
 
-        Pass ``index`` (from :meth:`index`) to reuse one lookup for several fields.
+        Pass ``index`` (from :meth:`index`) instead of ``xy``, ``map_ids`` to reuse one lookup for several fields.
         """
-        return self.fields[name].reshape(-1)[self.index(xy, map_ids) if index is None else index]
+        if index is None:
+            if xy is None or map_ids is None:
+                raise ValueError(f"cell({name!r}) needs world points xy and their map_ids, or an index")
+            index = self.index(xy, map_ids)
+        return torch.take(self.fields[name], index)
 
     def effective_crr(self, xy: torch.Tensor, heading: torch.Tensor, map_ids: torch.Tensor,
                       index: torch.Tensor | None = None) -> torch.Tensor:
         """Torch twin of :meth:`Scenario.effective_crr`: Crr(s), times f_direction on grained maps."""
         index = self.index(xy, map_ids) if index is None else index
-        crr = self.cell("rolling_resistance", xy, map_ids, index)
+        crr = self.cell("rolling_resistance", index=index)
         if not self.has_grain:
             return crr
-        return crr * self.scenarios[0].costs.direction_factor(heading, self.cell("grain", xy, map_ids, index))
+        return crr * self.scenarios[0].costs.direction_factor(heading, self.cell("grain", index=index))
 
     def inside(self, xy: torch.Tensor, margin: float) -> torch.Tensor:
         """Whether world points lie ``margin`` m or more inside the sample grid (torch ``TerrainMap.in_bounds``)."""
         x_min, x_max, y_min, y_max = self.extent
-        x, y = xy[..., 0], xy[..., 1]
-        return (x >= x_min + margin) & (x <= x_max - margin) & (y >= y_min + margin) & (y <= y_max - margin)
+        lo, hi = self._constants(("inside", margin, xy.dtype, xy.device), lambda: torch.tensor(
+            [[x_min + margin, y_min + margin], [x_max - margin, y_max - margin]], dtype=xy.dtype, device=xy.device))
+        return ((xy >= lo) & (xy <= hi)).all(-1)

@@ -34,12 +34,13 @@ class EgocentricPatch:
         self.size, self.spacing = size, spacing
         u = (torch.arange(size, dtype=torch.float32, device=device) - (size - 1) / 2) * spacing
         fwd, left = torch.meshgrid(u, u, indexing="ij")
-        self.offsets = torch.stack([fwd.reshape(-1), left.reshape(-1)], dim=-1)  # (P*P, 2) body frame
+        self._forward, self._left = fwd.reshape(-1), left.reshape(-1)
+        self.offsets = torch.stack([self._forward, self._left], dim=-1)  # (P*P, 2) body frame
 
     def points(self, xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
         """World coordinates ``(N, P*P, 2)`` of the patch samples of robots at ``xy (N, 2)`` with ``yaw (N,)``."""
         c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
-        a, b = self.offsets[:, 0], self.offsets[:, 1]
+        a, b = self._forward, self._left
         return torch.stack([xy[:, :1] + c * a - s * b, xy[:, 1:] + s * a + c * b], dim=-1)
 
     def sample(self, stack: MapStack, xy: torch.Tensor, yaw: torch.Tensor, map_ids: torch.Tensor,
@@ -50,11 +51,17 @@ class EgocentricPatch:
         """
         pts = self.points(xy, yaw)
         ids = map_ids[:, None].expand(pts.shape[:-1])
-        shape = (xy.shape[0], self.size, self.size)
         ground = stack.height(xy, map_ids) if ground is None else ground
-        index = stack.index(pts, ids)
+        return self.read(stack, stack.height(pts, ids) - ground[:, None], stack.index(pts, ids))
+
+    def read(self, stack: MapStack, elevation: torch.Tensor, index: torch.Tensor) -> dict:
+        """The patches from lookups already made at :meth:`points`: relative heights and cell indices (N, P*P).
+
+        Lets a caller fold the patch's map queries into one query with its other points.
+        """
+        shape = (elevation.shape[0], self.size, self.size)
         return {
-            "elevation_patch": (stack.height(pts, ids) - ground[:, None]).reshape(shape),
-            "class_patch": stack.cell("classes", pts, ids, index).reshape(shape),
-            "obstacle_patch": stack.cell("obstacle_mask", pts, ids, index).reshape(shape),
+            "elevation_patch": elevation.reshape(shape),
+            "class_patch": stack.cell("classes", index=index).reshape(shape),
+            "obstacle_patch": stack.cell("obstacle_mask", index=index).reshape(shape),
         }
