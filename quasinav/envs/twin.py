@@ -108,7 +108,7 @@ class TwinTerrainEnv(TerrainNavEnv):
                                 torch.zeros(k, dtype=torch.bool, device=self.device))
 
     def _backend_step(self, commands):
-        st, ids, c, dt, g = self._state, self.map_ids, self.constants, self.settings.control_dt, self._g
+        st, ids, c, dt, g = self._state, self._map_ids, self.constants, self.settings.control_dt, self._g
         xy, yaw, vel = st["position"][:, :2], st["yaw"], st["velocity"]
         tipped = st["up_z"] < 0
         upright = (~tipped).float()
