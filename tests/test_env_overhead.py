@@ -1,16 +1,17 @@
-"""The env's optimised per-step bookkeeping computes exactly what it computed before; PyBullet loads lazily.
+"""Env overhead work: the optimised step computes exactly what it did; PyBullet loads lazily; the CUDA paths.
 
 The recorded SHA-256 fingerprints of every key of short rollouts (PyBullet and twin backends, all
-three scenario kinds, two maps each, clipped random actions, episode ends and a partial reset), recorded
-in ``tests/data/env_rollout_fingerprints.json`` on the code of commit 07911b7 (before the env-overhead
-work) with
+three scenario kinds, two maps each, clipped random actions, episode ends and a partial reset) are in
+``tests/data/env_rollout_fingerprints.json``, recorded on the code of commit 07911b7 (before the
+env-overhead work) with
 
     git archive 07911b7 quasinav | tar -x -C /tmp/base
     PYTHONPATH=/tmp/base python tests/test_env_overhead.py > tests/data/env_rollout_fingerprints.json
 
-They are bit-level: they hold for the torch and pybullet versions they were
-recorded with (the test skips on others) on x86-64 CPUs; re-record them only for a deliberate change of
-what the env computes.
+They are bit-level: they hold for the torch and pybullet versions they were recorded with (the test
+skips on others) on x86-64 CPUs; re-record them only for a deliberate change of what the env computes.
+The CUDA tests (twin on ``cuda`` against the CPU twin, with the features, ``scripts/gpu_check.py``) skip
+without a CUDA device; ``scripts/gpu_check.py --device cpu`` runs in a slow test.
 """
 
 from __future__ import annotations
@@ -186,7 +187,7 @@ def test_twin_on_cuda_follows_the_cpu_twin(kind):
     assert on_cuda.device.type == "cuda"
     for key in on_cpu.keys(True, True):
         got, expected = on_cuda[key].cpu(), on_cpu[key]
-        if key[-1] in ("class_patch", "obstacle_patch"):
+        if (key if isinstance(key, str) else key[-1]) in ("class_patch", "obstacle_patch"):
             assert (got != expected).float().mean() <= 1e-3, key
         elif expected.is_floating_point():
             torch.testing.assert_close(got, expected, rtol=1e-3, atol=1e-3, msg=str(key))
