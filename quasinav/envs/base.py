@@ -355,7 +355,7 @@ class TerrainNavEnv(EnvBase):
             mu=maps.cell("friction", index=at_mid), dt=dt,
         )
         self._speed = speed
-        self._steps += 1
+        self._steps.add_(1)
         self._trail = torch.cat([self._trail[:, 1:], p1[:, None]], dim=1)
         self._headings = torch.cat([st["yaw"][:, None], self._headings[:, :-1]], dim=1)
         self._strides = torch.cat([dd[:, None], self._strides[:, :-1]], dim=1)
