@@ -79,7 +79,8 @@ class HuskyTerrainEnv(TerrainNavEnv):
         return _state_td(rows)
 
     def _wheel_soil(self, xy, yaw, map_ids) -> tuple[list, list]:
-        """Friction and (grain-scaled) rolling resistance (k, 4) under each wheel of robots at ``xy``, ``yaw``."""
+        """Friction and (grain-scaled) rolling resistance under each wheel of robots at ``xy``, ``yaw``: nested
+        lists (k, 4) of floats, what :meth:`HuskyWorld.set_soil` takes."""
         c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
         a, b = self._wheel_forward, self._wheel_left
         wheels = xy[:, None, :] + torch.stack([c * a - s * b, s * a + c * b], dim=-1)  # (k, 4, 2)
