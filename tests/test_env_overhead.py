@@ -10,6 +10,8 @@ env-overhead work) with
 
 They are bit-level: they hold for the torch and pybullet versions they were recorded with (the test
 skips on others) on x86-64 CPUs; re-record them only for a deliberate change of what the env computes.
+Re-recorded once since, with the same command on the working tree, for the step-energy fix (speed along the
+slope, not its horizontal projection): only the ``energy`` keys changed.
 The CUDA tests (twin on ``cuda`` against the CPU twin, with the features, ``scripts/gpu_check.py``) skip
 without a CUDA device; ``scripts/gpu_check.py --device cpu`` runs in a slow test.
 """

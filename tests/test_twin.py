@@ -143,12 +143,7 @@ def test_tips_over_past_the_tip_angle():
     assert td["failure_reason"].item() == Failure.FLIP and td["done"].item()
 
 
-@pytest.mark.parametrize("slope_deg", [
-    0.0,
-    pytest.param(15.0, marks=pytest.mark.xfail(strict=True, reason=(
-        "quasinav/envs/base.py prices a step at speed = horizontal displacement / dt, so on a slope of pitch theta "
-        "the climb and rolling terms come out cos(theta) too small (2.5 % of the energy at 15 deg)"))),
-])
+@pytest.mark.parametrize("slope_deg", [0.0, 15.0])
 def test_steady_climb_costs_the_energy_models_integral_over_the_driven_segment(slope_deg):
     """Constant speed up a constant asphalt slope: EnergyModel.segment_energy integrates the power exactly."""
     sc = plane_scenario(gradient=(math.tan(math.radians(slope_deg)), 0.0), start=(-5.0, 0.0), goal=(6.5, 0.0))

@@ -348,7 +348,7 @@ class TerrainNavEnv(EnvBase):
         )
         cost = self.costs.cost(self.kind, t, validate=False)
         paper_reward = self.costs.reward(self.kind, t, validate=False)
-        speed = dd / dt
+        speed = torch.sqrt(dd * dd + dz * dz) / dt  # along the ground: P_terrain's v is the speed on the slope
         energy = self.energy_model.step_energy(
             speed=speed, accel=(speed - self._speed) / dt, omega=_wrap(st["yaw"] - yaw0) / dt,
             pitch=torch.atan2(dz, dd), crr=maps.effective_crr(mid, heading, ids, at_mid),
