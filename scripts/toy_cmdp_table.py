@@ -101,7 +101,7 @@ def main() -> None:
         f"Seeds: {args.seeds}; {args.iterations} iterations of {args.n_samples} one-step episodes; delta_v = {args.delta_v}; "
         f"late iterations = {args.late}..{args.iterations - 1}; wall time {elapsed:.0f} s.",
         "",
-        "One-step Gaussian CMDP of reference/safe-rl.md section 7 (quasinav/validation/toy_cmdp.py): true violation "
+        "One-step Gaussian CMDP (quasinav/validation/toy_cmdp.py): true violation "
         "rate P(a0 > 1) and expected return are exact for the policy after each update. Cells are mean ± std "
         "over seeds. viol-freq: fraction of late iterations with true rate > delta_v; mean excess: mean of "
         "max(0, rate - delta_v) over late iterations; final: after the last update; margin: mean m_k. "

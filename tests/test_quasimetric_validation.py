@@ -1,6 +1,6 @@
 """Grid-world validation of the quasimetric losses and heads against exact D* (slow).
 
-Thresholds follow reference/quasimetric.md 5.6 (tests 12-15); the presets are
+The presets are
 ``quasinav.validation.gridworld.PRESETS``. ``scripts/validate_quasimetric.py`` prints the full table.
 """
 

@@ -1,4 +1,4 @@
-"""Toy CMDP: slow validation of CPO + tightening (reference/safe-rl.md test 14) and fast layout checks."""
+"""Toy CMDP: slow validation of CPO + tightening and fast layout checks."""
 
 import statistics
 

@@ -1,4 +1,4 @@
-"""Every physical and cost constant of QuasiNav in one place (reference/terrain.md 4.3, 5.3, 8.5).
+"""Every physical and cost constant of QuasiNav in one place, each with its source or marked as our estimate.
 
 The Hydra configs override these dataclasses field by field; nothing else hard-codes a constant.
 """
@@ -31,7 +31,7 @@ class EnergyConfig:
     """P(t) = P_base + P_motion(v, a) + P_terrain(Crr/mu, slope, turning); no regeneration.
 
     P_base 60 W is the hotel load implied by the Husky's 8 h standby on 480 Wh (an estimate);
-    eta 0.75 drivetrain efficiency and k_v are engineering estimates (reference/terrain.md 4.2-4.3).
+    eta 0.75 drivetrain efficiency and k_v are engineering estimates (no Husky drivetrain data is published).
     """
 
     p_base: float = 60.0  # W

@@ -1,4 +1,5 @@
-"""The analytic energy model P(t) = P_base + P_motion + P_terrain (reference/terrain.md 4.3).
+"""The analytic energy model P(t) = P_base + P_motion + P_terrain (the paper's decomposition; the
+terms and their constants are ours, with sources or "estimate" in :mod:`quasinav.costs.constants`).
 
 One implementation, three callers: the PyBullet env (on realised motion), the torch twin and the oracle
 planner (edge weights). Inputs may be numpy arrays or torch tensors; the result has the same type.

@@ -1,6 +1,7 @@
 """Safety rules: what counts as a constraint violation (unsafe) and what ends an episode (failure).
 
-Thresholds come from :class:`~quasinav.costs.constants.SafetyConfig` (reference/terrain.md 5.3): unsafe
+Thresholds come from :class:`~quasinav.costs.constants.SafetyConfig` (our values; the paper says only "restricted zones or
+exceeding allowed inclinations"): unsafe
 above 25 deg slope or pitch or 20 deg roll, or inside a restricted zone; failure above 35 deg pitch,
 40 deg roll, a flip (body z-axis pointing down) or getting stuck.
 """

@@ -11,7 +11,7 @@ Our readings of what the paper leaves open:
   a negative amount (Dijkstra and quasimetrics need non-negative costs).
 * ``theta`` in ``C_energy`` is the pitch along the motion, so ``dd / cos(theta)`` is the 3-D length.
 * ``f_direction = 1 + kappa * max(0, -cos(psi - phi))`` with ``phi`` the terrain's grain direction: moving
-  along the grain is free, against it costs up to ``1 + kappa`` times more (reference/terrain.md 8.4).
+  along the grain is free, against it costs up to ``1 + kappa`` times more (our form: the paper leaves f_direction unspecified).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """`HuskyWorld`: one PyBullet DIRECT client holding the terrain heightfield, the Husky and the obstacles.
 
-Physics (reference/terrain.md 1-3): the URDF's inertia-less dummy links get a negligible mass and inertia
+Physics (checked in PyBullet 3.2.7 with pybullet_data's ``husky/husky.urdf``): the URDF's inertia-less dummy links get a negligible mass and inertia
 (their 1 kg each moves to ``base_link``); wheels run in velocity control under a torque cap; (v, omega)
 maps to skid-steer wheel speeds with the Clearpath track multiplier plus a yaw-rate PI loop at the physics
 rate; per-soil friction and rolling resistance are written to each wheel every control step (Bullet
@@ -49,7 +49,8 @@ _DUMMY_MASS = 1e-3  # kg given to the URDF's links that have no <inertial> (Bull
 
 @dataclass(frozen=True)
 class PhysicsSettings:
-    """PyBullet settings of :class:`HuskyWorld` (defaults: reference/terrain.md 8.2)."""
+    """PyBullet settings of :class:`HuskyWorld` (defaults: 120 Hz physics under 10 Hz control, the rates
+    ``results/twin_calibration.md`` was measured at)."""
 
     physics_hz: float = 120.0
     solver_iterations: int = 50
@@ -74,7 +75,7 @@ class PhysicsSettings:
 
 @functools.cache
 def _links_without_inertial() -> tuple[str, ...]:
-    """Names of the Husky URDF's links with no ``<inertial>`` block (reference/terrain.md 1.1)."""
+    """Names of the Husky URDF's links with no ``<inertial>`` block (PyBullet gives those a tiny default inertia)."""
     root = ElementTree.parse(os.path.join(pybullet_data.getDataPath(), _URDF)).getroot()
     return tuple(link.get("name") for link in root.iter("link") if link.find("inertial") is None)
 

@@ -4,7 +4,8 @@ All functions are pure torch on ``(N,)`` tensors (any device). The constants liv
 their defaults are fitted to the PyBullet Husky by ``scripts/calibrate_twin.py`` (see
 ``results/twin_calibration.md``).
 
-Model, per control step ``dt`` (reference/terrain.md 8.3):
+Model, per control step ``dt`` (constants fitted to PyBullet by ``scripts/calibrate_twin.py``,
+``results/twin_calibration.md``):
 
 * speed and yaw rate follow the command through a first-order lag ``tau`` whose rate is capped
   (:func:`lag_step`);

@@ -1,7 +1,8 @@
 """The grid-optimal oracle: exact shortest paths on the directed cost graph, and the straight route.
 
 "Grid-optimal", not "optimal": a 16-connected grid restricts headings to 16 directions, so the continuous
-optimum may be a few percent cheaper (reference/terrain.md 5.2).
+optimum may be a few percent cheaper (every heading lies within atan(1/2)/2 = 13.3 deg of a grid direction, so a
+straight move is at most 1/cos(13.3 deg) - 1 = 2.7 % longer on the grid).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Conjugate gradient and the Fisher-vector product (reference/safe-rl.md section 1.6).
+"""Conjugate gradient and the Fisher-vector product (Schulman et al., 2015, TRPO Appendix C;
+Achiam et al., 2017, Appendix 10.2).
 
 Example:
     >>> import torch

@@ -1,6 +1,6 @@
 """The CPO dual in closed form and the TRPO/PCPO/CPO step coefficients.
 
-Maximisation convention (reference/safe-rl.md section 1.3): with ``g`` the reward-*ascent*
+Maximisation convention (Achiam et al., 2017, Theorem 2 and Appendix 10.2): with ``g`` the reward-*ascent*
 gradient, ``b`` the cost gradient, ``H`` the Fisher matrix and
 
     q = g^T H^-1 g,   r = g^T H^-1 b,   s = b^T H^-1 b,

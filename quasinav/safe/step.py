@@ -5,7 +5,7 @@
 the units of ``surrogate_cost``; with per-step rates that is ``c = rho_k - d_k`` (see
 :mod:`quasinav.safe.tightening`).
 
-Line search (reference/safe-rl.md section 1.5): ``theta_j = theta_k + beta^j x`` is accepted iff
+Line search (Achiam et al., 2017, section 6.3 and Appendix 10.2): ``theta_j = theta_k + beta^j x`` is accepted iff
 every measured quantity is finite, ``KL <= target_kl``, ``dL_R >= 0`` (not checked in the
 recovery cases 0-1) and ``dL_C <= max(-c, 0)`` (not checked for TRPO).
 If no trial is accepted the parameters are restored exactly.

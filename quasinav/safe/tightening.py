@@ -1,4 +1,5 @@
-"""Adaptive constraint tightening (reference/safe-rl.md section 3.3).
+"""Adaptive constraint tightening: the limit d_k = delta_v - m_k with a margin from the episodes' violation
+statistics (a Student-t upper confidence bound, an integral of past excess, or both: "PI").
 
 Each batch ``k`` the tightener turns the per-episode violation statistics into a margin ``m_k``,
 the tightened limit ``d_k = delta_v - m_k`` and the CPO gap ``c_k = rho_k - d_k`` (per-step rate

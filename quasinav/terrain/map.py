@@ -1,6 +1,6 @@
 """`TerrainMap`: a heightfield with soil classes and obstacles, plus its derived fields.
 
-Conventions (identical to PyBullet's ``GEOM_HEIGHTFIELD``, reference/terrain.md 2.1):
+Conventions (identical to PyBullet's ``GEOM_HEIGHTFIELD``, checked with ``rayTest`` in ``tests/test_env_specs.py``):
 
 * ``heights[i, j]`` is the height (m) of the sample at ``x = origin[0] + i * resolution`` and
   ``y = origin[1] + j * resolution``; ``i`` runs along x. The default origin centres the map on (0, 0),

@@ -1,6 +1,6 @@
 """Soil classes with rolling resistance and tyre-ground friction.
 
-Sources (see ``shared/reference/terrain.md`` section 4.4):
+Sources:
 
 * asphalt Crr 0.015 (Carvill 1993, new-to-worn 0.01-0.02), lateral mu 0.7 (Noon 1994, dry 0.65-0.75);
 * gravel Crr 0.04 (Carvill / Moyer, loose gravel), mu 0.55 -- **mu is an estimate**;

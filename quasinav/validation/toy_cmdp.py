@@ -1,4 +1,5 @@
-"""A one-step Gaussian CMDP for validating CPO and the tighteners (reference/safe-rl.md section 7).
+"""A one-step Gaussian CMDP for validating CPO and the tighteners: violation rate and return
+are known in closed form for every policy.
 
 Action ``a in R^2`` from a state-independent Gaussian policy (init ``mu = 0, sigma = 0.5``);
 reward ``-(a0 - 2)^2 - (a1 - 1)^2``; unsafe indicator ``1{a0 > 1}``; constraint

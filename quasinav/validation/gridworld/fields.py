@@ -1,4 +1,4 @@
-"""Asymmetric-cost grid worlds with known structure (see ``reference/quasimetric.md`` 4.4).
+"""Asymmetric-cost grid worlds with known structure (the fields of ``results/quasimetric_validation.md``).
 
 * ``slope``: Gaussian hill plus a tilt, ``c = 1 + 2 relu(dh) + 0.3 relu(-dh)``;
   conservative asymmetry (a potential difference), costs close to step counts.

@@ -13,7 +13,7 @@ from quasinav.validation.gridworld.training import GridTrainConfig, train_quasim
 from quasinav.validation.gridworld.world import GridWorld
 from quasinav.planning.quasimetric_astar import QuasimetricAStar, astar
 
-# The presets the validation table and the slow tests use (see reference/quasimetric.md 4.4).
+# The presets the validation table and the slow tests use (``results/quasimetric_validation.md``).
 PRESETS: dict[str, GridTrainConfig] = {
     "paper/asym_norm": GridTrainConfig(loss="paper", head="asym_norm", lr=1e-3, dynamics_coeff=1.0),
     "cost/asym_norm": GridTrainConfig(loss="cost", head="asym_norm"),
