@@ -15,15 +15,17 @@ BACKENDS = {"pybullet": "HuskyTerrainEnv", "twin": "TwinTerrainEnv"}
 
 
 def make_env(backend: str, scenarios, num_envs: int, seed: int, *, max_steps: int, device: str = "cpu",
-             **settings) -> TransformedEnv:
-    """``backend`` env over ``scenarios`` (a Scenario or a list) with f(s), ``observation`` and ``qm_state/qm_goal``."""
+             qm_inputs: str = "position", **settings) -> TransformedEnv:
+    """``backend`` env over ``scenarios`` (a Scenario or a list) with f(s), ``observation`` and ``qm_state/qm_goal``
+    (of ``qm_inputs``, :mod:`quasinav.transforms.quasimetric_state`)."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; expected one of {sorted(BACKENDS)}")
     kwargs = dict(device=device) if backend == "twin" else {}
     env_class = getattr(quasinav.envs, BACKENDS[backend])
     base = env_class(scenarios, num_envs, seed, max_steps=max_steps, **kwargs, **settings)
     features = TerrainFeatures(base.patch_resolution)
-    return TransformedEnv(base, Compose(features, PolicyObservation(), QuasimetricInputs()))
+    inputs = QuasimetricInputs(inputs=qm_inputs, scenarios=base.maps.scenarios)
+    return TransformedEnv(base, Compose(features, PolicyObservation(), inputs))
 
 
 def env_settings(env_cfg, backend: str) -> dict:

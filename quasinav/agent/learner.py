@@ -61,7 +61,7 @@ class Learner:
                              "algo.quasimetric_baseline or algo.shaping")
         if a.name not in ALGORITHMS:
             raise ValueError(f"unknown algorithm {a.name!r}; expected one of {sorted(ALGORITHMS)}")
-        self.quasimetric = QuasimetricModel(q.head, q.dim, q.components, q.hidden) if uses_quasimetric else None
+        self.quasimetric = QuasimetricModel.from_config(q) if uses_quasimetric else None
         # the value d(s, g) that the baseline and the shaping use: Proposition 1's route cost when planning
         self.value_key = "route_cost" if self.route != "none" else "qm_distance"
         self.shaping_weight = a.shaping_weight if a.shaping else None

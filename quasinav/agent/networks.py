@@ -22,20 +22,41 @@ from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhN
 
 from quasinav.agent.modules import LeanModule
 from quasinav.quasimetrics import StateActionEmbedding, make_head
+from quasinav.transforms.quasimetric_state import QM_FRAMES, local_frame, qm_state_size
 
 __all__ = ["PursuitPrior", "QuasimetricModel", "QuasimetricFeatures", "ResidualQuasimetricValue", "make_actor",
            "make_critic"]
 
 
 class QuasimetricModel(nn.Module):
-    """psi(s) (a :class:`StateActionEmbedding` on ``qm_state``) and a head: ``distance(s, g)``."""
+    """psi(s) (a :class:`StateActionEmbedding` on ``qm_state``) and a head: ``distance(s, g)``.
 
-    def __init__(self, head: str, dim: int, components: int, hidden: int, state_dim: int = 3, action_dim: int = 2):
+    ``inputs`` names what ``qm_state`` holds and sets its size; ``frame`` (``"world"`` or ``"local"``) is the
+    frame pairs are compared in (both: :mod:`quasinav.transforms.quasimetric_state`).
+    """
+
+    def __init__(self, head: str, dim: int, components: int, hidden: int, inputs: str = "position",
+                 action_dim: int = 2, frame: str = "world"):
         super().__init__()
-        self.embedding = StateActionEmbedding(state_dim, action_dim, dim, hidden=(hidden, hidden))
+        if frame not in QM_FRAMES:
+            raise ValueError(f"quasimetric frame must be one of {QM_FRAMES}, got {frame!r}")
+        self.inputs, self.frame = inputs, frame
+        self.embedding = StateActionEmbedding(qm_state_size(inputs), action_dim, dim, hidden=(hidden, hidden))
         self.head = make_head(head, dim, components)
 
+    @classmethod
+    def from_config(cls, q) -> QuasimetricModel:
+        """Build from the ``quasimetric`` config node."""
+        return cls(q.head, q.dim, q.components, q.hidden, q.inputs)
+
+    def framed(self, state: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The pair (state, goal) in the model's frame (unchanged in the world frame)."""
+        if self.frame == "world":
+            return state, goal
+        return local_frame(state, state), local_frame(goal, state)
+
     def distance(self, state: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        state, goal = self.framed(state, goal)
         return self.head(self.embedding.embed_state(state), self.embedding.embed_state(goal))
 
 
@@ -51,8 +72,8 @@ class QuasimetricFeatures(TensorDictModuleBase):
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        state = tensordict.get("qm_state")
-        emb, goal = self.model.embedding.embed_state(torch.stack([state, tensordict.get("qm_goal")])).unbind(0)
+        state, goal = self.model.framed(tensordict.get("qm_state"), tensordict.get("qm_goal"))
+        emb, goal = self.model.embedding.embed_state(torch.stack([state, goal])).unbind(0)
         tensordict.set("qm_embedding", emb)
         tensordict.set("qm_distance", self.model.head(emb, goal).unsqueeze(-1))
         return tensordict

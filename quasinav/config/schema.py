@@ -21,6 +21,7 @@ from quasinav.planning.route_field import ROUTE_MODES
 from quasinav.quasimetrics import HEADS
 from quasinav.safe import TIGHTENERS
 from quasinav.terrain import SCENARIO_NAMES
+from quasinav.transforms.quasimetric_state import QM_INPUTS
 
 __all__ = ["TrainConfig", "EvalConfig", "EvalRunConfig", "option", "validate", "register_configs"]
 
@@ -40,6 +41,7 @@ TighteningKind = _choices("TighteningKind", TIGHTENERS)
 
 
 RouteMode = _choices("RouteMode", ("none", *ROUTE_MODES))
+QuasimetricInputsKind = _choices("QuasimetricInputsKind", QM_INPUTS)
 
 
 class QuasimetricTarget(Enum):
@@ -139,6 +141,9 @@ class QuasimetricConfig:
 
     head: HeadName = HeadName.iqe
     loss: EmbeddingLoss = EmbeddingLoss.cost
+    # what qm_state holds (quasinav.transforms.quasimetric_state): world position only, or position and the
+    # terrain read from the map there (soil, roughness, slope, normal, grain), so d prices the ground on any map
+    inputs: QuasimetricInputsKind = QuasimetricInputsKind.position
     # the step cost d learns: the measured ``energy`` (J; asymmetric, and > 0 on flat ground, so routes
     # differ in length) or the scenario ``cost`` (the hill's C_hill is 0 on flat ground)
     target: QuasimetricTarget = QuasimetricTarget.energy

@@ -17,7 +17,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from quasinav.agent.env_factory import env_settings, make_env
-from quasinav.transforms.agent_inputs import QM_SCALE
+from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
 from quasinav.planning.route_field import route_cost_spearman
 from quasinav.config.schema import option
 from quasinav.evaluation.episode_metrics import Episode, episode_metrics, spearman, summarise
@@ -44,7 +44,7 @@ def held_out_episodes(cfg) -> list:
 def run_episode(cfg, policy, scenario, backend: str) -> Episode:
     """Drive ``policy`` deterministically on one scenario from its start to done; return the trajectory."""
     env = make_env(backend, scenario, 1, cfg.eval.seed, max_steps=cfg.eval.max_steps, device=cfg.env.device,
-                   **env_settings(cfg.env, backend))
+                   qm_inputs=option(cfg.quasimetric.inputs), **env_settings(cfg.env, backend))
     try:
         td = env.reset()
         positions, energy, unsafe = [td["pose"][0, :2].tolist()], [], []
@@ -78,11 +78,12 @@ def quasimetric_spearman(model, scenario, pairs: int = 64, seed: int = 0, scale:
     truth = np.array([dist[row[s], d] for s, d in zip(src, dst)])
     ok = np.isfinite(truth)
     t = scenario.terrain
+    qm_state = QuasimetricState([scenario], model.inputs, scale)
 
     def state(nodes):
         xy = graph.xy[nodes]
-        z = t.height_at(xy[:, 0], xy[:, 1])
-        return torch.tensor(np.column_stack([xy, z]) / scale, dtype=torch.float32)
+        return qm_state(torch.tensor(np.column_stack([xy, t.height_at(xy[:, 0], xy[:, 1])])),
+                        torch.zeros(len(nodes), dtype=torch.long))
 
     d = model.distance(state(src[ok]), state(dst[ok])).numpy()
     return spearman(d, truth[ok])

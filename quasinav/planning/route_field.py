@@ -6,7 +6,10 @@ state graph ``G`` with edge weights ``d(s, s')`` is the optimal constrained rout
 which drops unsafe cells and edges whose pitch or side-slope exceed the safety limits: the constraint
 ``C <= delta`` of the proposition, read from the elevation map), and its weights are
 
-* ``"learned"`` -- ``d(n, m)`` of the online quasimetric between the nodes' ``qm_state`` (the method), or
+* ``"learned"`` -- ``d(n, m)`` of the online quasimetric between the nodes' ``qm_state`` (the method; the states
+  come from :class:`~quasinav.transforms.quasimetric_state.QuasimetricState` with the quasimetric's ``inputs``,
+  the function that gives the robot's own, so with ``inputs="terrain"`` an edge is priced by the terrain at its
+  ends on any map), or
 * ``"oracle"`` -- the analytic edge energy (a privileged reference), or
 * ``"distance"`` -- the edge length in metres (the shortest safe route: what the graph's safety structure
   gives without any cost model; the control for what the learned d adds).
@@ -46,19 +49,20 @@ from scipy.sparse import csgraph, csr_matrix
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from quasinav.transforms.agent_inputs import QM_SCALE
 from quasinav.planning import build_cost_graph
+from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
 
 __all__ = ["RouteGuidance", "ROUTE_MODES", "route_cost_spearman"]
 
 ROUTE_MODES = ("learned", "oracle", "distance")
 _LIMITS = ("unsafe_slope_deg", "unsafe_pitch_deg", "unsafe_roll_deg")
+_CHUNKS = 8  # local-frame edge weights are computed in this many pieces (bounded memory)
 
 
 class _MapGraph:
     """The safe-edge structure of one map's cost graph, its nodes' ``qm_state`` and its energy weights."""
 
-    def __init__(self, scenario, stride: int, state_scale: float, margin_deg: float):
+    def __init__(self, scenario, stride: int, state: QuasimetricState, map_id: int, margin_deg: float):
         s = scenario.safety
         tightened = dataclasses.replace(s, **{k: getattr(s, k) - margin_deg for k in _LIMITS})
         graph = build_cost_graph(dataclasses.replace(scenario, safety=tightened), "energy", stride=stride)
@@ -66,7 +70,7 @@ class _MapGraph:
         self.src, self.dst, self.energy = coo.row, coo.col, coo.data
         self.xy, self.shape, self.n = graph.xy, graph.shape, graph.xy.shape[0]
         z = scenario.terrain.height_at(self.xy[:, 0], self.xy[:, 1])
-        self.states = torch.tensor(np.column_stack([self.xy, z]) / state_scale, dtype=torch.float32)
+        self.states = state(torch.tensor(np.column_stack([self.xy, z])), torch.full((self.n,), map_id))
         self.lengths = np.linalg.norm(self.xy[self.dst] - self.xy[self.src], axis=-1)
         self.entered = np.bincount(self.dst, minlength=self.n) > 0  # nodes some edge leads to
 
@@ -87,7 +91,8 @@ class RouteGuidance(TensorDictModuleBase):
         lookahead: metres along the route to the steering point.
         margin_deg: the graph keeps slopes, pitches and side-slopes this many degrees inside the safety
             limits (a route on the limit is violated by any tracking error).
-        state_scale: metres per ``qm_state`` unit (:data:`~quasinav.transforms.agent_inputs.QM_SCALE`).
+        state_scale: metres per ``qm_state`` position unit
+            (:data:`~quasinav.transforms.quasimetric_state.QM_SCALE`).
 
     Costs are normalised per map to the graph's mean cost per metre, so ``route_cost`` reads in metres of
     average terrain whatever the mode (and whatever scale the learned d drifts to): shaping and baseline see
@@ -111,7 +116,9 @@ class RouteGuidance(TensorDictModuleBase):
         self.mode, self.quasimetric, self.lookahead = mode, quasimetric, lookahead
         self.stride, self.margin_deg = stride, margin_deg
         self.goal_radius = scenarios[0].goal_radius
-        self.graphs = [_MapGraph(sc, stride, state_scale, margin_deg) for sc in scenarios]
+        inputs = quasimetric.inputs if quasimetric is not None else "position"
+        state = QuasimetricState(scenarios, inputs, state_scale)
+        self.graphs = [_MapGraph(sc, stride, state, k, margin_deg) for k, sc in enumerate(scenarios)]
         t = scenarios[0].terrain
         self.origin, self.step = t.origin, t.resolution * stride
         self.grid = self.graphs[0].shape
@@ -127,9 +134,12 @@ class RouteGuidance(TensorDictModuleBase):
             raw = g.energy
         elif self.mode == "distance":
             raw = g.lengths
-        else:
-            z = self.quasimetric.embedding.embed_state(g.states)
+        elif self.quasimetric.frame == "world":
+            z = self.quasimetric.embedding.embed_state(g.states)  # each node once
             raw = self.quasimetric.head(z[g.src], z[g.dst]).double().numpy()
+        else:  # each edge in its source's frame
+            raw = torch.cat([self.quasimetric.distance(g.states[a], g.states[b]) for a, b in
+                             zip(np.array_split(g.src, _CHUNKS), np.array_split(g.dst, _CHUNKS))]).double().numpy()
         return raw * (g.lengths.sum() / max(raw.sum(), 1e-12))
 
     def _field(self, k: int, goal: tuple[float, float], weights: np.ndarray):

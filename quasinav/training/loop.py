@@ -46,7 +46,8 @@ def build(cfg):
                  for k in range(cfg.scenario.train_maps)]
     backend = option(cfg.env.backend)
     env = make_env(backend, scenarios, cfg.env.num_envs, cfg.seed, max_steps=cfg.env.max_steps,
-                   device=cfg.env.device, random_start_goal=True, **env_settings(cfg.env, backend))
+                   device=cfg.env.device, qm_inputs=option(cfg.quasimetric.inputs), random_start_goal=True,
+                   **env_settings(cfg.env, backend))
     space = env.action_spec.space
     obs_dim = env.observation_spec["observation"].shape[-1]
     learner = Learner(cfg.algo, cfg.tightening, cfg.quasimetric, obs_dim, space.low[0].cpu(), space.high[0].cpu(),

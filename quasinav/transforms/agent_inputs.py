@@ -2,8 +2,10 @@
 
 * :class:`PolicyObservation` -- ``observation`` = [terrain features f(s), body velocity, attitude], the
   input of actor and critics (the paper's f(s) plus proprioception).
-* :class:`QuasimetricInputs` -- ``qm_state`` = (x, y, z) / scale of the robot and ``qm_goal`` the same for
-  the goal (recovered from the body-frame goal vector): the arguments of d(s, g).
+* :class:`QuasimetricInputs` -- ``qm_state`` of the robot and ``qm_goal`` of the goal (recovered from the
+  body-frame goal vector): the arguments of d(s, g), computed by
+  :class:`~quasinav.transforms.quasimetric_state.QuasimetricState` (position only, or position and the
+  terrain read from the map there; that module says which of it the robot senses and which is a privilege).
 
 Both work on a live env (after steps and resets) and on replay-buffer samples.
 """
@@ -14,10 +16,11 @@ import torch
 from torchrl.data import Unbounded
 from torchrl.envs import CatTensors, Transform
 
+from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
+
 __all__ = ["PolicyObservation", "QuasimetricInputs", "POLICY_PARTS", "QM_SCALE"]
 
 POLICY_PARTS = ("terrain_features", "velocity", "attitude")
-QM_SCALE = 16.0  # metres per qm_state unit
 
 
 def PolicyObservation(out_key: str = "observation") -> CatTensors:  # noqa: N802 - a transform factory
@@ -26,7 +29,9 @@ def PolicyObservation(out_key: str = "observation") -> CatTensors:  # noqa: N802
 
 
 class QuasimetricInputs(Transform):
-    """Write ``qm_state`` and ``qm_goal`` (world x, y, z divided by ``scale`` metres) from ``pose`` and ``goal_vector``.
+    """Write ``qm_state`` and ``qm_goal`` from ``pose`` and ``goal_vector``: world (x, y, z) / ``scale`` and, with
+    ``inputs="terrain"``, the terrain of the ``scenarios`` there (the env's maps; each env's map is read from
+    the parent env's ``map_ids``, so that mode works on the env only, not on stored TensorDicts).
 
     Example:
         >>> from tensordict import TensorDict
@@ -36,11 +41,17 @@ class QuasimetricInputs(Transform):
         tensor([[1.0000, 5.0000, 1.5000]])
     """
 
-    def __init__(self, scale: float = QM_SCALE):
+    def __init__(self, scale: float = QM_SCALE, inputs: str = "position", scenarios=()):
         super().__init__(in_keys=["pose", "goal_vector"], out_keys=["qm_state", "qm_goal"])
-        if not scale > 0:
-            raise ValueError(f"scale must be > 0, got {scale}")
-        self.scale = float(scale)
+        self.state = QuasimetricState(scenarios, inputs, scale)
+
+    def _map_ids(self) -> torch.Tensor | None:
+        if self.state.inputs == "position":
+            return None
+        parent = self.parent
+        if parent is None:
+            raise RuntimeError("QuasimetricInputs(inputs='terrain') reads each env's map from its env: use it in one")
+        return parent.base_env.map_ids
 
     def _call(self, tensordict):
         pose, goal = tensordict.get("pose"), tensordict.get("goal_vector")
@@ -49,8 +60,9 @@ class QuasimetricInputs(Transform):
         gx = pose[..., 0] + c * goal[..., 0] - s * goal[..., 1]
         gy = pose[..., 1] + s * goal[..., 0] + c * goal[..., 1]
         gz = pose[..., 2] + goal[..., 2]
-        tensordict.set("qm_state", pose[..., :3] / self.scale)
-        tensordict.set("qm_goal", torch.stack([gx, gy, gz], dim=-1) / self.scale)
+        ids = self._map_ids()
+        tensordict.set("qm_state", self.state(pose[..., :3], ids))
+        tensordict.set("qm_goal", self.state(torch.stack([gx, gy, gz], dim=-1), ids))
         return tensordict
 
     forward = _call
@@ -59,7 +71,7 @@ class QuasimetricInputs(Transform):
         return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec):
-        shape = observation_spec["pose"].shape[:-1] + (3,)
+        shape = observation_spec["pose"].shape[:-1] + (self.state.size,)
         for key in self.out_keys:
             observation_spec[key] = Unbounded(shape=shape, dtype=torch.float32, device=observation_spec.device)
         return observation_spec
