@@ -22,6 +22,33 @@ from quasinav.quasimetrics import (
 )
 
 
+def cost_loss_calibration(step_cost: torch.Tensor, step_length: torch.Tensor, pair_distance: torch.Tensor, *,
+                          epsilon_fraction: float = 0.05, offset_quantile: float = 0.95) -> dict[str, float]:
+    """Settings of :class:`QuasimetricCostLoss` from statistics of the training transitions (any cost units).
+
+    * ``cost_scale`` = 1 / the median cost of a step that moved: in the loss's units a typical step costs 1;
+    * ``epsilon`` = ``epsilon_fraction``: the tolerated RMS overshoot of ``d(s, s')`` over ``c`` is that fraction
+      of a typical step (a fixed epsilon in J-scaled units can exceed a whole step, which lets ``d`` overshoot
+      the cost-to-go severalfold after many steps);
+    * ``offset`` = the ``offset_quantile`` of ``pair_distance`` (m, between random pairs of the data) times the
+      median cost per metre: above most straight-line costs of random pairs, as QRL asks of it;
+    * ``init_lagrange`` = 1: the push pulls each pair with a force of at most 1, so the constraint starts level
+      with it rather than a hundred times weaker.
+
+    Example:
+        >>> cal = cost_loss_calibration(torch.full((4,), 8.0), torch.full((4,), 0.08), torch.tensor([10.0, 10.0]))
+        >>> cal["cost_scale"], cal["offset"]  # 8 J a step is 1; 10 m at 100 J/m is 1000 J
+        (0.125, 125.0)
+    """
+    moved = step_length > 0.5 * step_length.median()
+    if not moved.any() or not (step_cost[moved] > 0).any():
+        raise ValueError("cannot calibrate the cost loss: no transition moved or none cost anything")
+    scale = 1.0 / float(step_cost[moved].median())
+    per_metre = float((step_cost[moved] / step_length[moved]).median())
+    offset = float(torch.quantile(pair_distance.float(), offset_quantile)) * per_metre * scale
+    return dict(cost_scale=scale, epsilon=float(epsilon_fraction), offset=offset, init_lagrange=1.0)
+
+
 def _checked_cost(cost: torch.Tensor, batch: int, name: str) -> torch.Tensor:
     """Flatten a per-transition cost to ``(batch,)``; raise on negatives or a bad shape."""
     if cost.numel() != batch:
