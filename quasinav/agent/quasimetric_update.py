@@ -27,7 +27,7 @@ FUTURE_KEYS = [("future", "qm_state"), ("future", "qm_cost")]
 
 
 class QuasimetricUpdate:
-    """Trains ``model`` (a :class:`~quasinav.agent.networks.QuasimetricModel`) online.
+    """Trains ``model`` (a :class:`~quasinav.agent.networks.QuasimetricModel`), online or on a fixed dataset.
 
     Args:
         model: the quasimetric (embedding + head; a local-frame model needs ``loss="segment"``).

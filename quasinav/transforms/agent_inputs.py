@@ -7,7 +7,8 @@
   :class:`~quasinav.transforms.quasimetric_state.QuasimetricState` (position only, or position and the
   terrain read from the map there; that module says which of it the robot senses and which is a privilege).
 
-Both work on a live env (after steps and resets) and on replay-buffer samples.
+Both work on a live env (after steps and resets) and on replay-buffer samples, except
+``QuasimetricInputs(inputs="terrain")``, which reads each env's map from its env and so works on the env only.
 """
 
 from __future__ import annotations
