@@ -93,7 +93,7 @@ def main() -> None:
     params, load = budget["params"], os.getloadavg()
     clock = time.perf_counter()
     lines = ["# Route quality of learned quasimetrics on held-out maps (offline, no RL)", "",
-             f"Command: `python scripts/route_quality.py {' '.join(sys.argv[1:])}`".rstrip() + "  ",
+             f"Command: `{' '.join(['python scripts/route_quality.py', *sys.argv[1:]])}`  ",
              f"Machine: {machine_description()}; load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
              f"(1 / 5 / 15 min) at the start: a shared VM, timings are lower bounds.  ",
              f"Training maps: seeds 0..{TRAIN_MAPS - 1} of each scenario; held-out maps: seeds "
@@ -129,9 +129,10 @@ def main() -> None:
             trained[variant.name] = train_variant(variant, rollout, train, updates=budget["updates"])
             train_s[variant.name] = time.perf_counter() - start
         qrl = trained["terrain QRL"]
-        calibration.append(f"| {name} | {1 / qrl.cost_scale:.2f} | {qrl.diagnostics['quasimetric/dist_random']:.0f} | "
-                           f"{qrl.diagnostics['quasimetric/violation']:.4f} | "
-                           f"{qrl.diagnostics['quasimetric/lagrange_multiplier']:.2f} |")
+        diag = qrl.diagnostics
+        calibration.append(f"| {name} | {1 / qrl.cost_scale:.2f} | {diag['calibration/offset']:.0f} | "
+                           f"{diag['calibration/epsilon']:.2f} | {diag['quasimetric/dist_random']:.0f} | "
+                           f"{diag['quasimetric/violation']:.4f} | {diag['quasimetric/lagrange_multiplier']:.2f} |")
         held_out = [make_scenario(name, seed, **params) for seed in args.eval_seeds]
         moved = [shifted(name, seed, **params) for seed in list(args.eval_seeds)[:args.shift_maps]]
         results = _evaluate(trained, held_out, budget)
@@ -155,8 +156,11 @@ def main() -> None:
     lines += [f"| {vname} | " + " | ".join(f"{mean[k][1]:.0f}" if k in mean else "n/a" for k in soils_dirs) + " |"
               for vname, mean in headings]
     lines += ["", "## Calibration of the cost loss (terrain QRL), from the training data", "",
-              "| scenario | median step energy (J) = 1 unit | mean d of random pairs (units) | constraint violation "
-              "(mean squared overshoot, epsilon^2 = 0.0025) | lambda |", "|---|---|---|---|---|", *calibration, "",
+              "Derived before training (units: the median step's energy); after training: the mean d of a "
+              "minibatch's random pairs, the local constraint's mean squared overshoot (to compare with "
+              "epsilon^2) and its multiplier.", "",
+              "| scenario | median step energy (J) = 1 unit | offset | epsilon | mean d of random pairs | "
+              "constraint violation | lambda |", "|---|---|---|---|---|---|---|", *calibration, "",
               f"Wall time: {time.perf_counter() - clock:.0f} s; load average at the end "
               f"{os.getloadavg()[0]:.1f}.", "",
               f"Headline: the worst scenario's median learned-route ratio of `{VARIANTS[-1].name}`.", "",

@@ -149,7 +149,8 @@ VARIANTS = (
 @dataclass
 class TrainedVariant:
     """A trained :class:`Variant`: its model, its loss's cost scale (units per J; ``None`` if d has no cost
-    units, as with the contrastive loss) and its last training diagnostics."""
+    units, as with the contrastive loss) and its last training diagnostics (with the ``calibration/...`` of
+    :func:`cost_loss_calibration` it trained with)."""
 
     variant: Variant
     model: QuasimetricModel
@@ -179,7 +180,7 @@ def train_variant(variant: Variant, rollout: TensorDictBase, scenarios, *, updat
                                offset=cal["offset"], epsilon=cal["epsilon"], margin=1.0,
                                init_lagrange=cal["init_lagrange"], multistep=True)
     update.write_step_cost(batch)
-    diagnostics = update.step(batch)
+    diagnostics = update.step(batch) | {f"calibration/{key}": value for key, value in cal.items()}
     return TrainedVariant(variant, model, None if variant.loss == "contrastive" else cal["cost_scale"], diagnostics)
 
 
