@@ -98,6 +98,8 @@ def test_off_graph_positions_steer_back_to_the_graph_with_a_higher_cost(hill):
 class _Quasimetric:
     """A stand-in for QuasimetricModel: ``head`` on ``embed_state`` of the nodes' qm_state."""
 
+    inputs, frame = "position", "world"
+
     def __init__(self, head, embed_state=lambda states: states.double()):
         self.head, self.embedding = head, types.SimpleNamespace(embed_state=embed_state)
 

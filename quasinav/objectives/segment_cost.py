@@ -36,6 +36,9 @@ class SegmentCostLoss(LossModule):
         cost_floor: the smallest cost a squared error is divided by (cost units, > 0).
 
     Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from quasinav.objectives import SegmentCostLoss
         >>> from quasinav.quasimetrics import IQEHead, StateActionEmbedding
         >>> _ = torch.manual_seed(0)
         >>> data = TensorDict({"observation": torch.randn(8, 3),
