@@ -16,6 +16,7 @@ Example:
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any, Self
 
 import torch
@@ -30,14 +31,20 @@ __all__ = [
     "make_gae",
     "set_cost_gae_keys",
     "require_next",
+    "value_mse",
     "critic_mse",
     "explained_variance",
 ]
 
 
 def make_gae(value_network: TensorDictModule, **hyperparams: Any) -> GAE:
-    """A ``GAE`` on ``value_network`` with torchrl's GAE defaults overridden by ``hyperparams``."""
-    return GAE(value_network=value_network, **{**default_value_kwargs(ValueEstimators.GAE), **hyperparams})
+    """A ``GAE`` on ``value_network`` with torchrl's GAE defaults overridden by ``hyperparams``.
+
+    ``deactivate_vmap`` defaults to True: the value network runs on s and on s' in two calls rather than once,
+    vmapped, over their stack (the same values, without stacking the inputs).
+    """
+    kwargs = {**default_value_kwargs(ValueEstimators.GAE), "deactivate_vmap": True, **hyperparams}
+    return GAE(value_network=value_network, **kwargs)
 
 
 def set_cost_gae_keys(
@@ -75,16 +82,28 @@ def explained_variance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor
     return 1 - (target - pred).var() / var if var > 0 else torch.zeros((), dtype=pred.dtype)
 
 
+def value_mse(
+    pred: torch.Tensor, target: torch.Tensor, l2: float = 0.0, params: Iterable[torch.Tensor] = ()
+) -> torch.Tensor:
+    """``mean((pred - target)^2) + l2 * sum(w^2)`` over ``params`` (``target`` is reshaped to ``pred``).
+
+    Example:
+        >>> value_mse(torch.tensor([[1.0], [2.0]]), torch.tensor([0.0, 2.0]))
+        tensor(0.5000)
+    """
+    loss = (pred - target.reshape(pred.shape)).pow(2).mean()
+    if l2:
+        loss = loss + l2 * sum(p.pow(2).sum() for p in params)
+    return loss
+
+
 def critic_mse(
     td: TensorDictBase, net: TensorDictModule, value_key: NestedKey, target_key: NestedKey, l2: float = 0.0
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """``mean((V(s) - target)^2) + l2 * sum(w^2)`` and the (detached) explained variance."""
+    """:func:`value_mse` of ``V(s)`` (``net`` on ``td``) to ``td[target_key]`` and the (detached) explained variance."""
     pred = net(td.select(*net.in_keys).copy()).get(value_key)
     target = td.get(target_key).reshape(pred.shape)
-    loss = (pred - target).pow(2).mean()
-    if l2:
-        loss = loss + l2 * sum(p.pow(2).sum() for p in net.parameters())
-    return loss, explained_variance(pred.detach(), target)
+    return value_mse(pred, target, l2, net.parameters()), explained_variance(pred.detach(), target)
 
 
 class CostCriticMixin:
