@@ -24,10 +24,12 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
 
 from quasinav.agent.algorithms import ALGORITHMS, make_actor_update
+from quasinav.agent.collect import collect_episodes
 from quasinav.agent.critic_update import CriticUpdate
 from quasinav.agent.modules import Chain, Concat, DeterministicAction
 from quasinav.agent.networks import QuasimetricFeatures, QuasimetricModel, make_actor, make_critic
 from quasinav.agent.quasimetric_update import QuasimetricUpdate
+from quasinav.envs.sensing import PATCH_KEYS
 from quasinav.planning.route_field import RouteGuidance
 from quasinav.transforms.agent_inputs import QM_SCALE
 
@@ -39,6 +41,15 @@ SHAPED_REWARD = "shaped_reward"
 def _plain(node) -> DictConfig:
     """A config node with every enum as its name (so the parts compare plain strings)."""
     return OmegaConf.create(OmegaConf.to_container(node, resolve=True, enum_to_str=True))
+
+
+def _reads_and_writes(modules) -> tuple[list[str], list[str]]:
+    """The keys that ``modules``, run in order, read from the TensorDict they are given, and those they write."""
+    reads, writes = [], []
+    for module in modules:
+        reads += [k for k in module.in_keys if k not in writes and k not in reads]
+        writes += [k for k in module.out_keys if k not in writes]
+    return reads, writes
 
 
 class Learner:
@@ -81,6 +92,8 @@ class Learner:
         self._route_settings = dict(stride=a.route_stride, lookahead=a.route_lookahead,
                                     margin_deg=a.route_margin_deg, state_scale=QM_SCALE)
         self.guidance = self._guidance(scenarios) if self.route != "none" else None
+        self.observation_keys, self.input_keys = _reads_and_writes([*([self.guidance] if self.guidance else []),
+                                                                    *self.prepare])
         self.policy = self._policy(self.guidance)
         self.actor_update = make_actor_update(a.name, self.actor, self.critic, self.cost_critic, a, _plain(tightening))
         if self.shaping_weight is not None:
@@ -95,8 +108,9 @@ class Learner:
             raise ValueError(f"algo.route={self.route} needs the scenarios to plan on")
         return RouteGuidance(scenarios, self.route, self.quasimetric, **self._route_settings)
 
-    def _policy(self, guidance: RouteGuidance | None) -> TensorDictSequential:
-        return TensorDictSequential(*([guidance] if guidance else []), self.prepare, self.actor)
+    def _policy(self, guidance: RouteGuidance | None) -> Chain:
+        """Route lookup, quasimetric features, ``policy_input`` and the TorchRL actor, as a lean chain."""
+        return Chain(*([guidance] if guidance else []), *self.prepare, self.actor)
 
     def deployment_policy(self, guidance: RouteGuidance | None = None) -> Chain:
         """The deterministic policy as a lean chain (route lookup, quasimetric features, actor mean): what runs
@@ -116,18 +130,40 @@ class Learner:
         guidance.plan(torch.zeros(1, dtype=torch.long), torch.tensor([scenario.goal], dtype=torch.float32))
         return guidance
 
-    def policy_for(self, scenario) -> TensorDictSequential:
+    def policy_for(self, scenario) -> Chain:
         """The policy for one held-out episode (one env) on ``scenario``, its route planned to the goal."""
         return self.policy if self.guidance is None else self._policy(self.guidance_for(scenario))
 
     # ------------------------------------------------------------------ one iteration
+    def collect(self, env, max_steps: int) -> tuple[TensorDictBase, torch.Tensor]:
+        """One iteration's batch and mask (:func:`~quasinav.agent.collect.collect_episodes` of :attr:`policy`,
+        routes planned after the reset), without the raw sensing patches, which the learner never reads."""
+        return collect_episodes(env, self.policy, max_steps, on_reset=self.begin_episodes, drop=PATCH_KEYS)
+
+    def _write_inputs(self, td: TensorDictBase) -> None:
+        """The policy's inputs (route, quasimetric features, ``policy_input``) from ``td``'s observations."""
+        if self.guidance is not None:
+            self.guidance(td)
+        self.prepare(td)
+
     @torch.no_grad()
     def _prepare(self, batch: TensorDictBase) -> None:
-        """Policy inputs at s and s', the quasimetric's step cost, and the potential-based shaping."""
-        for td in (batch, batch["next"]):
-            if self.guidance is not None:
-                self.guidance(td)
-            self.prepare(td)
+        """Policy inputs at s and s', the quasimetric's step cost, and the potential-based shaping.
+
+        The inputs at s are those the policy wrote while collecting (computed only if missing). Where every s'
+        is the next step's s (a batch from :meth:`collect`), the inputs at s' are those of s one step later and
+        only the last step's are computed; otherwise all are.
+        """
+        nxt = batch["next"]
+        if self.input_keys[-1] not in batch.keys():
+            self._write_inputs(batch)
+        if all(torch.equal(nxt[key][:, :-1], batch[key][:, 1:]) for key in self.observation_keys):
+            last = nxt[:, -1]
+            self._write_inputs(last)
+            for key in self.input_keys:
+                nxt.set(key, torch.cat([batch[key][:, 1:], last[key].unsqueeze(1)], dim=1))
+        else:
+            self._write_inputs(nxt)
         if self.quasimetric_update is not None:
             self.quasimetric_update.write_step_cost(batch)
         if self.shaping_weight is not None:

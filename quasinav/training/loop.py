@@ -19,7 +19,7 @@ import torch
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
-from quasinav.agent import Learner, collect_episodes, make_env
+from quasinav.agent import Learner, make_env
 from quasinav.agent.env_factory import env_settings
 from quasinav.training.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
 from quasinav.config.schema import option
@@ -133,7 +133,7 @@ def run(cfg, out_dir) -> dict:
             torch.manual_seed(seed)
             env.set_seed(seed)
             t0 = time.perf_counter()
-            batch, mask = collect_episodes(env, learner.policy, cfg.env.max_steps, on_reset=learner.begin_episodes)
+            batch, mask = learner.collect(env, cfg.env.max_steps)
             t1 = time.perf_counter()
             metrics = learner.update(batch, mask)
             t2 = time.perf_counter()
