@@ -70,14 +70,14 @@ class DeterministicAction(TensorDictModuleBase):
 
     def __init__(self, actor: ProbabilisticActor, low: torch.Tensor, high: torch.Tensor):
         super().__init__()
-        self.params = actor.module[0]  # the LeanModule writing loc and scale
+        self.params = actor.module[0]  # the LeanModule computing loc and scale
         self.in_keys, self.out_keys = list(self.params.in_keys), ["action"]
         self.register_buffer("low", low.float())
-        self.register_buffer("high", high.float())
+        self.register_buffer("span", high.float() - low.float())
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        loc = self.params(tensordict).get("loc")
-        tensordict.set("action", self.low + (self.high - self.low) * (torch.tanh(loc) + 1) / 2)
+        loc, _ = self.params.module(*(tensordict.get(k) for k in self.in_keys))
+        tensordict.set("action", self.low + self.span * (torch.tanh(loc) + 1) / 2)
         return tensordict
 
 
