@@ -9,7 +9,8 @@ import torch
 from tensordict import TensorDict
 
 from quasinav.agent.networks import PursuitPrior, QuasimetricModel
-from quasinav.planning.route_field import RouteGuidance, route_cost_spearman
+from quasinav.evaluation.episode_metrics import route_cost_spearman
+from quasinav.planning.route_field import RouteGuidance
 from quasinav.terrain import make_scenario, plane_scenario
 
 

@@ -6,11 +6,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 from scipy import stats
 
 from quasinav.planning import Plan, energy_profile
+from quasinav.planning.route_field import RouteGuidance
 
-__all__ = ["Episode", "episode_metrics", "summarise", "uphill_energy_share", "route_agreement", "spearman"]
+__all__ = ["Episode", "episode_metrics", "summarise", "uphill_energy_share", "route_agreement", "spearman", "route_cost_spearman"]
 
 
 @dataclass
@@ -111,3 +113,11 @@ def summarise(per_episode: list[dict]) -> dict:
     )
 
 
+def route_cost_spearman(guidance: RouteGuidance, scenario) -> float:
+    """Spearman of a planned one-env ``guidance``'s cost-to-go with the exact energy cost-to-go to the same
+    goal over the graph nodes that reach it (how well the routes rank, whatever d's units)."""
+    exact = RouteGuidance([scenario], "oracle", stride=guidance.stride, margin_deg=guidance.margin_deg)
+    goal = torch.tensor([scenario.goal], dtype=torch.float32)
+    exact.plan(torch.zeros(1, dtype=torch.long), goal)
+    truth, reached = exact.cost_to_go[0].numpy(), exact.reached[0]
+    return spearman(guidance.cost_to_go[0].numpy()[reached], truth[reached])

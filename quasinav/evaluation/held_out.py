@@ -26,16 +26,15 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from quasinav.agent.env_factory import env_settings, make_env
-from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
-from quasinav.planning.route_field import route_cost_spearman
 from quasinav.config.schema import option
-from quasinav.evaluation.episode_metrics import Episode, episode_metrics, spearman, summarise
-from quasinav.planning import build_cost_graph, oracle_plan
-from quasinav.evaluation.figures import save_scenario_figure
 from quasinav.evaluation.episode_files import episode_key, episode_settings, read_episode, write_episode
+from quasinav.evaluation.episode_metrics import Episode, episode_metrics, route_cost_spearman, spearman, summarise
+from quasinav.evaluation.figures import save_scenario_figure
 from quasinav.evaluation.records import write_json
 from quasinav.evaluation.worker_pool import available_cores, run_jobs
+from quasinav.planning import build_cost_graph, oracle_plan
 from quasinav.terrain import make_scenario
+from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
 
 __all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_spearman", "record_episode",
            "episode_seed", "EvaluationError"]

@@ -44,7 +44,7 @@ import math
 
 import numpy as np
 import torch
-from scipy import ndimage, stats
+from scipy import ndimage
 from scipy.sparse import csgraph, csr_matrix
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -52,7 +52,7 @@ from tensordict.nn import TensorDictModuleBase
 from quasinav.planning import build_cost_graph
 from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
 
-__all__ = ["RouteGuidance", "ROUTE_MODES", "route_cost_spearman"]
+__all__ = ["RouteGuidance", "ROUTE_MODES"]
 
 ROUTE_MODES = ("learned", "oracle", "distance")
 _LIMITS = ("unsafe_slope_deg", "unsafe_pitch_deg", "unsafe_roll_deg")
@@ -210,14 +210,3 @@ class RouteGuidance(TensorDictModuleBase):
         tensordict.set("route_vector", body / self.lookahead)
         tensordict.set("route_cost", self.cost_to_go[rows, node].unsqueeze(-1))
         return tensordict
-
-
-
-def route_cost_spearman(guidance: RouteGuidance, scenario) -> float:
-    """Spearman of a planned one-env ``guidance``'s cost-to-go with the exact energy cost-to-go to the same
-    goal over the graph nodes that reach it (how well the routes rank, whatever d's units)."""
-    exact = RouteGuidance([scenario], "oracle", stride=guidance.stride, margin_deg=guidance.margin_deg)
-    goal = torch.tensor([scenario.goal], dtype=torch.float32)
-    exact.plan(torch.zeros(1, dtype=torch.long), goal)
-    truth, reached = exact.cost_to_go[0].numpy(), exact.reached[0]
-    return float(stats.spearmanr(guidance.cost_to_go[0].numpy()[reached], truth[reached]).statistic)

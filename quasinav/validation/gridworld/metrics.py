@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import pearsonr, spearmanr
+from scipy.stats import pearsonr
 
+from quasinav.evaluation.episode_metrics import spearman
 from quasinav.validation.gridworld.world import GridWorld
 
 
@@ -90,8 +91,8 @@ def compare_with_ground_truth(
     pick = rng.choice(len(starts), size=min(queries, len(starts)), replace=False)
     success, cost_ratio = greedy_rollouts(world, table, np.stack([starts[pick], goals[pick]], 1))
     return {
-        "spearman": float(spearmanr(table[off], d_star[off])[0]),
-        "spearman_steps": float(spearmanr(table[off], steps[off])[0]),
+        "spearman": spearman(table[off], d_star[off]),
+        "spearman_steps": spearman(table[off], steps[off]),
         "asym_corr": float(pearsonr((table - table.T)[upper], (d_star - d_star.T)[upper])[0]),
         "d_over_dstar": float(np.median(table[off] / d_star[off])),
         "potential_r2": potential_fit_r2(table),

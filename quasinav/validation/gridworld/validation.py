@@ -6,12 +6,12 @@ from dataclasses import replace
 
 import numpy as np
 import torch
-from scipy.stats import spearmanr
 
+from quasinav.evaluation.episode_metrics import spearman
+from quasinav.planning.quasimetric_astar import QuasimetricAStar, astar
 from quasinav.validation.gridworld.metrics import compare_with_ground_truth, potential_fit_r2
 from quasinav.validation.gridworld.training import GridTrainConfig, train_quasimetric
 from quasinav.validation.gridworld.world import GridWorld
-from quasinav.planning.quasimetric_astar import QuasimetricAStar, astar
 
 # The presets the validation table and the slow tests use (``results/quasimetric_validation.md``).
 PRESETS: dict[str, GridTrainConfig] = {
@@ -29,7 +29,7 @@ def world_summary(world: GridWorld) -> dict[str, float]:
     off = ~np.eye(world.num_states, dtype=bool) & np.isfinite(d_star) & np.isfinite(d_star.T)
     return {
         "states": world.num_states,
-        "spearman_dstar_steps": float(spearmanr(d_star[off], steps[off])[0]),
+        "spearman_dstar_steps": spearman(d_star[off], steps[off]),
         "dstar_asymmetry": float(np.abs(d_star - d_star.T)[off].mean() / (d_star + d_star.T)[off].mean()),
         "dstar_potential_r2": potential_fit_r2(d_star),
     }
