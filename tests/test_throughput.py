@@ -2,6 +2,12 @@
 copies against a rollout that clones every step, the critics' tensor minibatch loop against the TensorDict one,
 and the reuse of the collected policy inputs against recomputing them."""
 
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -119,3 +125,14 @@ def test_prepare_reuses_the_collected_inputs_and_matches_recomputing_them(overri
     for key in keys:  # to float precision: a network's output rounds differently at another batch size
         torch.testing.assert_close(batch[key], expected[key])
         torch.testing.assert_close(batch["next", key], expected["next", key])
+
+
+def test_bench_train_ends_with_the_inference_rate_and_the_ratio_to_the_bare_twin():
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, str(root / "scripts" / "bench_train.py"), "--num-envs", "2", "--max-steps", "5",
+           "--iterations", "1", "--compare-envs", "0", "--inference-runs", "1", "--inference-calls", "20"]
+    env = dict(os.environ, PYTHONPATH=str(root), WANDB_MODE="disabled")
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True, timeout=300).stdout.splitlines()
+    assert re.fullmatch(r"inference_hz_batch1: \d+", out[-2]) and float(out[-2].split()[1]) > 0
+    assert re.fullmatch(r"train_over_twin_steps_ratio_2: \d+\.\d{3}", out[-1]) and float(out[-1].split()[1]) > 0
+    assert any(line.startswith("training loop (twin, 2 envs):") and "critics" in line for line in out)

@@ -171,7 +171,8 @@ class Learner:
             batch["next", SHAPED_REWARD] = batch["next", "reward"] + self.shaping_weight * progress
 
     def update(self, batch: TensorDictBase, mask: torch.Tensor) -> dict[str, float]:
-        """One learning iteration on the ``[N, T]`` batch of whole episodes (``mask`` marks real steps)."""
+        """One learning iteration on the ``[N, T]`` batch of whole episodes (``mask`` marks real steps), as
+        :meth:`collect` returns them."""
         clock = time.perf_counter
         t0 = clock()
         self._prepare(batch)
