@@ -5,7 +5,9 @@ import csv
 import pytest
 from omegaconf import OmegaConf
 
-from quasinav.analysis.safety_binding import COLUMNS, binding_rows, constraint_active, plot_binding, write_binding
+from quasinav.analysis.safety_binding import COLUMNS, binding_rows, plot_binding, write_binding
+from quasinav.safe import constraint_active
+from quasinav.training.run_logger import read_metrics
 from quasinav.config.compose import compose_config
 from quasinav.training.loop import run
 
@@ -24,6 +26,8 @@ def test_rows_of_a_smoke_run_match_its_metrics(tmp_path):
     for r in rows:  # the limit is the cost limit less the margin, the active flag follows the case
         assert r["limit"] == pytest.approx(cfg.algo.cost_limit - r["margin"])
         assert r["constraint_active"] == int(r["cpo_case"] not in (3, 4))
+    logged = [v for _, v in read_metrics(tmp_path / "run" / "metrics.csv")["safety/constraint_active"]]
+    assert logged == [float(r["constraint_active"]) for r in rows]
     path = write_binding(rows, tmp_path / "out" / "binding.csv")
     with open(path) as f:
         assert csv.DictReader(f).fieldnames == COLUMNS

@@ -6,9 +6,8 @@ From each training run's ``metrics.csv``: the training violation statistic the t
 other than 3 or 4 (3, 4: the whole trust region is feasible, so CPO took the plain TRPO step; 0: recovery;
 1, 2: the constraint cuts the trust region; -1: violated with no cost gradient).
 
-Example:
-    >>> constraint_active(3.0), constraint_active(1.0), constraint_active(0.0)
-    (False, True, True)
+The training loop logs the same flag every iteration as ``safety/constraint_active``
+(:func:`quasinav.safe.constraint_active`).
 """
 
 from __future__ import annotations
@@ -21,20 +20,15 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from quasinav.evaluation.figures import save_figure, violation_figure
+from quasinav.safe import constraint_active
 from quasinav.training.run_logger import read_metrics
 
-__all__ = ["COLUMNS", "constraint_active", "binding_rows", "write_binding", "plot_binding"]
+__all__ = ["COLUMNS", "binding_rows", "write_binding", "plot_binding"]
 
 COLUMNS = ["scenario", "tightening", "seed", "iteration", "train_violation_rate", "margin", "limit",
            "constraint_active", "cpo_case", "gap", "accepted", "kl", "frames"]
 _SOURCES = {"train_violation_rate": "safety/violation_rate", "margin": "safety/margin", "limit": "safety/limit",
             "cpo_case": "cpo/case", "gap": "safety/gap", "accepted": "cpo/accepted", "kl": "cpo/kl"}
-_INACTIVE_CASES = (3, 4)
-
-
-def constraint_active(case: float) -> bool:
-    """Whether CPO's dual case means the constraint shaped the step (see the module docstring)."""
-    return int(case) not in _INACTIVE_CASES
 
 
 def binding_rows(run_dirs) -> list[dict]:

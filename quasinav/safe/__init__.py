@@ -7,7 +7,7 @@ Example:
 """
 
 from .cg import CGInfo, conjugate_gradient, flat_grad, make_fvp
-from .dual import DIRECTIONS, CPODual, StepCoefficients, solve_cpo_dual, step_coefficients
+from .dual import DIRECTIONS, CPODual, StepCoefficients, constraint_active, solve_cpo_dual, step_coefficients
 from .lagrange import LagrangeMultiplier, PIDLagrangeMultiplier
 from .violation_stats import ViolationStats, episode_violation_stats
 from .step import CPOStep, CPOStepInfo
@@ -30,6 +30,7 @@ __all__ = [
     "make_fvp",
     "DIRECTIONS",
     "CPODual",
+    "constraint_active",
     "StepCoefficients",
     "solve_cpo_dual",
     "step_coefficients",

@@ -20,13 +20,24 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["CPODual", "StepCoefficients", "solve_cpo_dual", "step_coefficients", "DIRECTIONS"]
+__all__ = ["CPODual", "StepCoefficients", "solve_cpo_dual", "step_coefficients", "DIRECTIONS", "constraint_active"]
 
 DIRECTIONS = ("cpo", "trpo", "pcpo")
 SKIP = -1  # case: constraint violated but the batch has no cost-gradient information
 _S_EPS = 1e-12  # s below this means b ~ 0
 _LAM_EPS = 1e-12  # floor on lambda candidates (f -> -inf at 0 when A > 0 or q > 0)
 _LAM_MAX = 1e12  # cap on lambda_a when B == 0 (boundary touches the trust region)
+
+
+def constraint_active(case: int) -> bool:
+    """Whether the constraint shaped CPO's step: every case but 3 and 4, where the whole trust region is feasible
+    and CPO takes the plain TRPO step (0: recovery; 1, 2: the constraint cuts the trust region; -1: violated
+    with no cost gradient).
+
+    >>> constraint_active(3), constraint_active(1), constraint_active(0)
+    (False, True, True)
+    """
+    return int(case) not in (3, 4)
 
 
 @dataclass(frozen=True)

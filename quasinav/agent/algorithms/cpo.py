@@ -13,7 +13,7 @@ from tensordict import TensorDictBase
 from quasinav.agent.algorithms import register_algorithm
 from quasinav.agent.algorithms.base import ActorUpdate
 from quasinav.objectives import CPOLoss
-from quasinav.safe import CPOStep, episode_violation_stats, make_tightener
+from quasinav.safe import CPOStep, constraint_active, episode_violation_stats, make_tightener
 
 __all__ = ["CPOActorUpdate"]
 
@@ -53,6 +53,7 @@ class CPOActorUpdate(ActorUpdate):
         tight = self.tightener.update(stats)
         info = self.cpo_step(self.loss, flat, c=tight.gap)
         out = {f"cpo/{k}": float(v) for k, v in info.to_dict().items()}
+        out["safety/constraint_active"] = float(constraint_active(out["cpo/case"]))
         out.update({"safety/margin": tight.margin, "safety/limit": tight.limit, "safety/gap": tight.gap,
                     "safety/violation_rate": stats.rate_mean})
         return out
