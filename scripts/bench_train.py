@@ -35,7 +35,8 @@ from torchrl.envs.utils import ExplorationType, RandomPolicy, set_exploration_ty
 from quasinav.agent.env_factory import env_settings
 from quasinav.config.compose import compose_config
 from quasinav.envs import TwinTerrainEnv
-from quasinav.training.loop import build, iteration_seed
+from quasinav.agent.collect import derived_seed
+from quasinav.training.loop import build
 from quasinav.transforms import TerrainFeatures
 
 PARTS = ("time/collect_s", "time/gae_s", "time/actor_s", "time/critics_s", "time/quasimetric_s")
@@ -57,7 +58,7 @@ def train_throughput(backend: str, num_envs: int, max_steps: int, iterations: in
         if between is not None:
             between()
         start = time.perf_counter()
-        seed = iteration_seed(cfg.seed, iteration)
+        seed = derived_seed(cfg.seed, iteration)
         torch.manual_seed(seed)
         env.set_seed(seed)
         batch, mask = learner.collect(env, cfg.env.max_steps)

@@ -27,7 +27,8 @@ from bench_twin import steps_per_second, with_features
 from quasinav.agent import collect_episodes
 from quasinav.config.compose import compose_config
 from quasinav.envs import TwinTerrainEnv
-from quasinav.training.loop import build, iteration_seed
+from quasinav.agent.collect import derived_seed
+from quasinav.training.loop import build
 
 
 def training_iteration(device: str, num_envs: int, max_steps: int, overrides: list[str]) -> tuple[int, float]:
@@ -37,7 +38,7 @@ def training_iteration(device: str, num_envs: int, max_steps: int, overrides: li
     env, learner = build(cfg)
     if env.device != torch.device("cpu"):
         env.append_transform(DeviceCastTransform("cpu"))
-    seed = iteration_seed(cfg.seed, 1)
+    seed = derived_seed(cfg.seed, 1)
     torch.manual_seed(seed)
     env.set_seed(seed)
     start = time.perf_counter()

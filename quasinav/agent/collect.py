@@ -14,11 +14,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-__all__ = ["collect_episodes"]
+__all__ = ["collect_episodes", "derived_seed"]
+
+
+def derived_seed(seed: int, index: int) -> int:
+    """A 31-bit seed for item ``index`` (a training iteration, a held-out episode) of a run seeded ``seed``:
+    the same in every run, and independent across indices.
+
+    Example:
+        >>> derived_seed(12345, 0) == derived_seed(12345, 0) != derived_seed(12345, 1)
+        True
+    """
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0] & 0x7FFFFFFF)
 
 
 @torch.no_grad()

@@ -25,6 +25,7 @@ from scipy.sparse import csgraph
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
+from quasinav.agent.collect import derived_seed
 from quasinav.agent.env_factory import env_settings, make_env
 from quasinav.config.schema import option
 from quasinav.evaluation.episode_files import episode_key, episode_settings, read_episode, write_episode
@@ -37,7 +38,7 @@ from quasinav.terrain import make_scenario
 from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
 
 __all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_spearman", "record_episode",
-           "episode_seed", "EvaluationError"]
+           "EvaluationError"]
 
 log = logging.getLogger(__name__)
 
@@ -101,16 +102,6 @@ def quasimetric_spearman(model, scenario, pairs: int = 64, seed: int = 0, scale:
     return spearman(d, truth[ok])
 
 
-def episode_seed(seed: int, index: int) -> int:
-    """The torch seed of held-out episode ``index``: whatever a policy samples is the same in every run.
-
-    Example:
-        >>> episode_seed(12345, 0) == episode_seed(12345, 0) != episode_seed(12345, 1)
-        True
-    """
-    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0] & 0x7FFFFFFF)
-
-
 class EvaluationError(RuntimeError):
     """Some held-out episodes failed; the others are recorded in ``<out_dir>/episodes/``. ``failures`` maps each
     failed episode's index to why it failed."""
@@ -138,7 +129,7 @@ def record_episode(cfg, policy_for, scenario, index: int, backend: str, out_dir,
     """Run held-out episode ``index`` (torch seeded from (``eval.seed``, ``index``), one thread; the caller's RNG
     state is left as it was) and write its metrics row and trajectory to ``episodes/<index>.json``."""
     with torch.random.fork_rng(devices=[]), _one_torch_thread():
-        torch.manual_seed(episode_seed(cfg.eval.seed, index))
+        torch.manual_seed(derived_seed(cfg.eval.seed, index))
         episode = run_episode(cfg, policy_for(scenario), scenario, backend)
     plan = oracle_plan(scenario.terrain, scenario.start, scenario.goal, scenario)
     row = episode_metrics(scenario, episode, plan, cfg.algo.cost_limit)

@@ -14,28 +14,23 @@ import signal
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from quasinav.agent import Learner, make_env
+from quasinav.agent.collect import derived_seed
 from quasinav.agent.env_factory import env_settings
-from quasinav.training.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
 from quasinav.config.compose import RESUME_INSENSITIVE
 from quasinav.config.schema import option
 from quasinav.evaluation.held_out import evaluate_policy
-from quasinav.training.run_logger import RunLogger
 from quasinav.terrain import make_scenario
+from quasinav.training.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
+from quasinav.training.run_logger import RunLogger
 
-__all__ = ["run", "iteration_seed", "build", "evaluate_learner", "RESUME_INSENSITIVE"]
+__all__ = ["run", "build", "evaluate_learner", "RESUME_INSENSITIVE"]
 
 log = logging.getLogger(__name__)
-
-def iteration_seed(seed: int, iteration: int) -> int:
-    """A 31-bit seed for one iteration of one run."""
-    return int(np.random.SeedSequence([seed, iteration]).generate_state(1)[0] & 0x7FFFFFFF)
-
 
 def build(cfg):
     """The training env (over the training maps) and the learner."""
@@ -129,7 +124,7 @@ def run(cfg, out_dir) -> dict:
         bar = tqdm(total=cfg.iterations, initial=start, desc="train", unit="it", disable=None)
         iteration = start
         for iteration in range(start + 1, cfg.iterations + 1):
-            seed = iteration_seed(cfg.seed, iteration)
+            seed = derived_seed(cfg.seed, iteration)
             torch.manual_seed(seed)
             env.set_seed(seed)
             t0 = time.perf_counter()
