@@ -6,7 +6,7 @@ defaults:
 name: ppo_lag
 gamma: 0.99
 gae_lambda: 0.95
-cost_limit: 0.05
+cost_limit: 0.02
 hidden: 128
 critic_lr: 1.0e-3
 actor_lr: 3.0e-4

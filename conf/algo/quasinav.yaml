@@ -2,7 +2,7 @@
 name: quasinav
 gamma: 0.99
 gae_lambda: 0.95
-cost_limit: 0.05
+cost_limit: 0.02
 target_kl: 0.01
 hidden: 128
 critic_lr: 1.0e-3

@@ -28,7 +28,7 @@ from quasinav.agent.algorithms import ALGORITHMS, make_actor_update
 from quasinav.agent.collect import collect_episodes
 from quasinav.agent.critic_update import CriticUpdate
 from quasinav.agent.modules import Chain, Concat, DeterministicAction
-from quasinav.agent.networks import QuasimetricFeatures, QuasimetricModel, make_actor, make_critic
+from quasinav.agent.networks import QuasimetricFeatures, QuasimetricModel, make_critic
 from quasinav.agent.quasimetric_update import QuasimetricUpdate
 from quasinav.envs.sensing import PATCH_KEYS
 from quasinav.planning.route_field import RouteGuidance
@@ -81,11 +81,14 @@ class Learner:
             ["qm_embedding", "qm_distance"] if a.use_embedding else [])
         in_dim = obs_dim + (2 if self.route != "none" else 0) + (q.dim + 1 if a.use_embedding else 0)
         steer = "route_vector" if self.route != "none" else "goal_vector"
-        self.actor = make_actor("policy_input", in_dim, low, high, a.hidden, steer if a.pursuit_prior else None)
+        algorithm = ALGORITHMS[a.name]
+        if algorithm.own_reward and a.shaping:
+            raise ValueError(f"algo.name={a.name} writes its own reward terms: algo.shaping must be false")
+        self.actor = algorithm.make_actor("policy_input", in_dim, low, high, a, steer if a.pursuit_prior else None)
         self.action_bounds = (low, high)
         self.critic = make_critic("policy_input", in_dim, a.hidden, "state_value",
                                   self.value_key if a.quasimetric_baseline else None)
-        constrained = ALGORITHMS[a.name].constrained
+        constrained = algorithm.constrained
         self.cost_critic = make_critic("policy_input", in_dim, a.hidden, "cost_value", None) if constrained else None
         self.features = QuasimetricFeatures(self.quasimetric) if self.quasimetric is not None else None
         self.prepare = TensorDictSequential(*([self.features] if self.features else []),
@@ -97,8 +100,9 @@ class Learner:
                                                                     *self.prepare])
         self.policy = self._policy(self.guidance)
         self.actor_update = make_actor_update(a.name, self.actor, self.critic, self.cost_critic, a, _plain(tightening))
-        if self.shaping_weight is not None:
+        if self.shaping_weight is not None or algorithm.own_reward:
             self.actor_update.set_keys(reward=SHAPED_REWARD)
+        self.learns, self.trains_critics = algorithm.learns, algorithm.trains_critics
         self.critic_update = CriticUpdate(self.critic, self.cost_critic, lr=a.critic_lr, epochs=a.critic_epochs,
                                           minibatch_size=a.minibatch_size)
         self.quasimetric_update = (QuasimetricUpdate.from_config(self.quasimetric, q)
@@ -147,8 +151,9 @@ class Learner:
     # ------------------------------------------------------------------ one iteration
     def collect(self, env, max_steps: int) -> tuple[TensorDictBase, torch.Tensor]:
         """One iteration's batch and mask (:func:`~quasinav.agent.collect.collect_episodes` of :attr:`policy`,
-        routes planned after the reset), without the raw sensing patches, which the learner never reads."""
-        return collect_episodes(env, self.policy, max_steps, on_reset=self.begin_episodes, drop=PATCH_KEYS)
+        routes planned after the reset), without the raw sensing patches that the policy does not read."""
+        unread = [key for key in PATCH_KEYS if key not in self.observation_keys]
+        return collect_episodes(env, self.policy, max_steps, on_reset=self.begin_episodes, drop=unread)
 
     def _write_inputs(self, td: TensorDictBase) -> None:
         """The policy's inputs (route, quasimetric features, ``policy_input``) from ``td``'s observations."""
@@ -179,10 +184,13 @@ class Learner:
         if self.shaping_weight is not None:
             progress = batch[self.value_key] - batch["next", self.value_key]
             batch["next", SHAPED_REWARD] = batch["next", "reward"] + self.shaping_weight * progress
+        self.actor_update.write_reward(batch)
 
     def update(self, batch: TensorDictBase, mask: torch.Tensor) -> dict[str, float]:
         """One learning iteration on the ``[N, T]`` batch of whole episodes (``mask`` marks real steps), as
-        :meth:`collect` returns them."""
+        :meth:`collect` returns them (nothing to do for an algorithm that does not learn)."""
+        if not self.learns:
+            return {}
         clock = time.perf_counter
         t0 = clock()
         self._prepare(batch)
@@ -193,7 +201,8 @@ class Learner:
         t1 = clock()
         metrics = self.actor_update.step(flat)
         t2 = clock()
-        metrics.update(self.critic_update.step(flat))
+        if self.trains_critics:
+            metrics.update(self.critic_update.step(flat))
         t3 = clock()
         if self.quasimetric_update is not None:
             metrics.update(self.quasimetric_update.step(flat))

@@ -177,7 +177,7 @@ class AlgoConfig:
     name: AlgoName = AlgoName.quasinav
     gamma: float = 0.99
     gae_lambda: float = 0.95
-    cost_limit: float = 0.05  # delta_v: allowed per-step violation rate
+    cost_limit: float = 0.02  # delta_v: allowed per-step violation rate (the paper reports ~2% with tightening)
     target_kl: float = 0.01
     hidden: int = 128
     critic_lr: float = 1e-3
@@ -200,7 +200,7 @@ class AlgoConfig:
     pursuit_prior: bool = True
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
-    route_margin_deg: float = 5.0  # the route keeps this far inside the slope / pitch / roll limits
+    route_margin_deg: float = 0.0  # the route keeps this far inside the slope / pitch / roll limits (ablation=safe_margin: 5)
 
     def __post_init__(self):
         _open_unit("algo.gamma", self.gamma)

@@ -11,6 +11,8 @@ which drops unsafe cells and edges whose pitch or side-slope exceed the safety l
   the function that gives the robot's own, so with ``inputs="terrain"`` an edge is priced by the terrain at its
   ends on any map), or
 * ``"oracle"`` -- the analytic edge energy (a privileged reference), or
+* ``"class_cost"`` -- the GANav-inspired class-cost map (:mod:`quasinav.planning.class_cost`: the map's true
+  soil classes, priced by navigability level; a privileged baseline), or
 * ``"distance"`` -- the edge length in metres (the shortest safe route: what the graph's safety structure
   gives without any cost model; the control for what the learned d adds).
 
@@ -50,17 +52,19 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from quasinav.planning import build_cost_graph
+from quasinav.planning.class_cost import class_edge_costs
 from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
 
 __all__ = ["RouteGuidance", "ROUTE_MODES"]
 
-ROUTE_MODES = ("learned", "oracle", "distance")
+ROUTE_MODES = ("learned", "oracle", "class_cost", "distance")
 _LIMITS = ("unsafe_slope_deg", "unsafe_pitch_deg", "unsafe_roll_deg")
 _CHUNKS = 8  # local-frame edge weights are computed in this many pieces (bounded memory)
 
 
 class _MapGraph:
-    """The safe-edge structure of one map's cost graph, its nodes' ``qm_state`` and its energy weights."""
+    """The safe-edge structure of one map's cost graph, its nodes' ``qm_state``, its energy and class-cost
+    weights."""
 
     def __init__(self, scenario, stride: int, state: QuasimetricState, map_id: int, margin_deg: float):
         s = scenario.safety
@@ -72,6 +76,7 @@ class _MapGraph:
         z = scenario.terrain.height_at(self.xy[:, 0], self.xy[:, 1])
         self.states = state(torch.tensor(np.column_stack([self.xy, z])), torch.full((self.n,), map_id))
         self.lengths = np.linalg.norm(self.xy[self.dst] - self.xy[self.src], axis=-1)
+        self.class_cost = class_edge_costs(scenario.terrain, self.xy, self.src, self.dst)
         self.entered = np.bincount(self.dst, minlength=self.n) > 0  # nodes some edge leads to
 
     def matrix(self, weights: np.ndarray) -> csr_matrix:
@@ -84,8 +89,8 @@ class RouteGuidance(TensorDictModuleBase):
 
     Args:
         scenarios: the maps (same shape, resolution and origin), indexed by the env's map id.
-        mode: ``"learned"`` (edge weights from ``quasimetric``), ``"oracle"`` (energy) or
-            ``"distance"`` (metres).
+        mode: ``"learned"`` (edge weights from ``quasimetric``), ``"oracle"`` (energy), ``"class_cost"``
+            (the class-cost map) or ``"distance"`` (metres).
         quasimetric: a :class:`~quasinav.agent.networks.QuasimetricModel` (``mode="learned"``).
         stride: map samples per graph node.
         lookahead: metres along the route to the steering point.
@@ -103,7 +108,7 @@ class RouteGuidance(TensorDictModuleBase):
     out_keys = ["route_vector", "route_cost"]
 
     def __init__(self, scenarios, mode: str = "learned", quasimetric=None, *, stride: int = 2,
-                 lookahead: float = 2.0, margin_deg: float = 5.0, state_scale: float = QM_SCALE):
+                 lookahead: float = 2.0, margin_deg: float = 0.0, state_scale: float = QM_SCALE):
         super().__init__()
         if mode not in ROUTE_MODES:
             raise ValueError(f"route mode must be one of {ROUTE_MODES}, got {mode!r}")
@@ -134,6 +139,8 @@ class RouteGuidance(TensorDictModuleBase):
             raw = g.energy
         elif self.mode == "distance":
             raw = g.lengths
+        elif self.mode == "class_cost":
+            raw = g.class_cost
         elif self.quasimetric.frame == "world":
             z = self.quasimetric.embedding.embed_state(g.states)  # each node once
             raw = self.quasimetric.head(z[g.src], z[g.dst]).double().numpy()

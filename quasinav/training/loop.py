@@ -120,10 +120,15 @@ def run(cfg, out_dir) -> dict:
         log.info("checkpoint %s (iteration %d)", path, iteration)
 
     status, result = "completed", {}
+    if not learner.learns:
+        log.info("algo.name=%s does not learn: no training iterations, straight to evaluation", option(cfg.algo.name))
+    iterations = cfg.iterations if learner.learns else start
     with RunLogger(cfg, out_dir, resume=bool(cfg.resume)) as logger, _StopFlag() as stop:
-        bar = tqdm(total=cfg.iterations, initial=start, desc="train", unit="it", disable=None)
+        bar = tqdm(total=iterations, initial=start, desc="train", unit="it", disable=None)
         iteration = start
-        for iteration in range(start + 1, cfg.iterations + 1):
+        if not learner.learns:
+            checkpoint(iteration)
+        for iteration in range(start + 1, iterations + 1):
             seed = derived_seed(cfg.seed, iteration)
             torch.manual_seed(seed)
             env.set_seed(seed)
@@ -141,10 +146,10 @@ def run(cfg, out_dir) -> dict:
             bar.update(1)
             bar.set_postfix(success=f"{metrics['train/success_rate']:.2f}",
                             viol=f"{metrics['train/violation_rate']:.3f}", fps=f"{n / (t2 - t0):.0f}")
-            if cfg.eval.every and iteration % cfg.eval.every == 0 and iteration < cfg.iterations:
+            if cfg.eval.every and iteration % cfg.eval.every == 0 and iteration < iterations:
                 record = evaluate_learner(cfg, learner, out_dir / f"eval_it{iteration}", frames)
                 logger.log({f"eval/{k}": v for k, v in record["metrics"].items()}, step=frames)
-            if iteration % cfg.checkpoint_every == 0 or iteration == cfg.iterations:
+            if iteration % cfg.checkpoint_every == 0 or iteration == iterations:
                 checkpoint(iteration)
             if stop.signal:
                 if iteration % cfg.checkpoint_every:

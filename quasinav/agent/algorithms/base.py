@@ -2,8 +2,21 @@
 
 An :class:`ActorUpdate` owns the actor's loss (whose value estimator fills the advantages), its optimiser or
 trust-region step, any constraint machinery (tightener, Lagrange multiplier) and their ``state_dict``. The
-learner calls, once per iteration, :meth:`~ActorUpdate.estimate_advantages` on the whole ``[N, T]`` batch and
-:meth:`~ActorUpdate.step` on its flattened real steps.
+learner calls, once per iteration, :meth:`~ActorUpdate.write_reward` and
+:meth:`~ActorUpdate.estimate_advantages` on the whole ``[N, T]`` batch and :meth:`~ActorUpdate.step` on its
+flattened real steps.
+
+What a baseline changes besides its update is declared here too, so the learner has no per-algorithm branch:
+
+* :meth:`~ActorUpdate.make_actor` -- its policy network and distribution (default: the shared Tanh-Normal
+  actor of :func:`~quasinav.agent.networks.make_actor`); an actor that reads a sensing patch names it in its
+  ``in_keys`` and the learner keeps that patch in the batch;
+* :meth:`~ActorUpdate.write_reward` -- its own reward terms, written to ``("next", "shaped_reward")``
+  (:attr:`own_reward`), never over the env's ``reward``;
+* :attr:`trains_critics` -- whether the learner's shared :class:`~quasinav.agent.critic_update.CriticUpdate`
+  fits the value critics (off: an update without a state-value critic, or with its own);
+* :attr:`learns` -- whether there is anything to update at all (off: a fixed controller, such as a planner
+  followed by pure pursuit; the learner then skips collection's update and training does not change it).
 """
 
 from __future__ import annotations
@@ -11,8 +24,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import ClassVar
 
+import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import LossModule
+
+from quasinav.agent.networks import make_actor
 
 __all__ = ["ActorUpdate"]
 
@@ -22,9 +38,22 @@ class ActorUpdate(ABC):
     cost signal is needed) and implement :meth:`from_config` and :meth:`step`."""
 
     constrained: ClassVar[bool] = True
+    trains_critics: ClassVar[bool] = True
+    own_reward: ClassVar[bool] = False
+    learns: ClassVar[bool] = True
 
-    def __init__(self, loss: LossModule):
+    def __init__(self, loss: LossModule | None):
         self.loss = loss
+
+    @classmethod
+    def make_actor(cls, in_key: str, in_dim: int, low: torch.Tensor, high: torch.Tensor, algo,
+                   prior_key: str | None):
+        """The policy (a TorchRL ``ProbabilisticActor`` writing ``action`` and ``action_log_prob``) on the
+        ``in_dim`` features of ``in_key``, as a residual on pure pursuit towards ``prior_key`` if given."""
+        return make_actor(in_key, in_dim, low, high, algo.hidden, prior_key)
+
+    def write_reward(self, batch: TensorDictBase) -> None:
+        """Write this algorithm's reward to ``("next", "shaped_reward")`` (only if :attr:`own_reward`)."""
 
     @classmethod
     @abstractmethod
