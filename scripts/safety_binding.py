@@ -2,9 +2,11 @@
 figure per tightener, and the held-out table (violations, episodes with a violation, success, energy; 95% CIs).
 
     quasinav-train -m experiment=binding hydra/launcher=local      # the tightening x seed x scenario grid
-    python scripts/safety_binding.py --in outputs/sweeps/binding/<time> --out results/safety
+    quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=none,pi
+    python scripts/safety_binding.py --in outputs/sweeps/binding --out results/safety
 
-Last line: ``constraint_active_share_pi_after_5: <share of pi iterations > 5 with the constraint active>``.
+Last line: ``constraint_active_share_pi_after_5: <share of pi iterations > 5 with the constraint active>``
+(``ablation=full`` runs: the planner keeps no margin).
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ def main(argv=None) -> None:
     command = shlex.join(["python", "scripts/safety_binding.py", *(argv if argv is not None else sys.argv[1:])])
     for path in write_tables(load_runs(args.inputs), args.out, command):
         print(f"wrote {path}")
-    late = [r["constraint_active"] for r in rows if r["tightening"] == "pi" and r["iteration"] > 5]
+    late = [r["constraint_active"] for r in rows
+            if r["tightening"] == "pi" and r["ablation"] == "full" and r["iteration"] > 5]
     print(f"constraint_active_share_pi_after_5: {np.mean(late) if late else float('nan'):.3f}")
 
 

@@ -67,12 +67,13 @@ class Learner:
                  scenarios=()):
         a, q = _plain(algo), _plain(quasimetric)
         self.algo, self.route = a.name, a.route
-        uses_quasimetric = a.use_embedding or a.quasimetric_baseline or a.shaping
+        if a.name not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {a.name!r}; expected one of {sorted(ALGORITHMS)}")
+        algorithm = ALGORITHMS[a.name]
+        uses_quasimetric = a.use_embedding or a.quasimetric_baseline or a.shaping or algorithm.needs_quasimetric
         if self.route == "learned" and not uses_quasimetric:
             raise ValueError("algo.route=learned plans with the quasimetric: it needs algo.use_embedding, "
                              "algo.quasimetric_baseline or algo.shaping")
-        if a.name not in ALGORITHMS:
-            raise ValueError(f"unknown algorithm {a.name!r}; expected one of {sorted(ALGORITHMS)}")
         self.quasimetric = QuasimetricModel.from_config(q) if uses_quasimetric else None
         # the value d(s, g) that the baseline and the shaping use: Proposition 1's route cost when planning
         self.value_key = "route_cost" if self.route != "none" else "qm_distance"
@@ -81,7 +82,6 @@ class Learner:
             ["qm_embedding", "qm_distance"] if a.use_embedding else [])
         in_dim = obs_dim + (2 if self.route != "none" else 0) + (q.dim + 1 if a.use_embedding else 0)
         steer = "route_vector" if self.route != "none" else "goal_vector"
-        algorithm = ALGORITHMS[a.name]
         if algorithm.own_reward and a.shaping:
             raise ValueError(f"algo.name={a.name} writes its own reward terms: algo.shaping must be false")
         self.actor = algorithm.make_actor("policy_input", in_dim, low, high, a, steer if a.pursuit_prior else None)

@@ -25,7 +25,7 @@ from quasinav.training.run_logger import read_metrics
 
 __all__ = ["COLUMNS", "binding_rows", "write_binding", "plot_binding"]
 
-COLUMNS = ["scenario", "tightening", "seed", "iteration", "train_violation_rate", "margin", "limit",
+COLUMNS = ["scenario", "tightening", "ablation", "seed", "iteration", "train_violation_rate", "margin", "limit",
            "constraint_active", "cpo_case", "gap", "accepted", "kl", "frames"]
 _SOURCES = {"train_violation_rate": "safety/violation_rate", "margin": "safety/margin", "limit": "safety/limit",
             "cpo_case": "cpo/case", "gap": "safety/gap", "accepted": "cpo/accepted", "kl": "cpo/kl"}
@@ -42,7 +42,8 @@ def binding_rows(run_dirs) -> list[dict]:
         by_step = {key: dict(series[source]) for key, source in _SOURCES.items()}
         iterations = dict(series["train/iteration"])
         for step, iteration in sorted(iterations.items()):
-            row = dict(scenario=cfg.scenario.name, tightening=cfg.tightening.kind, seed=int(cfg.seed),
+            row = dict(scenario=cfg.scenario.name, tightening=cfg.tightening.kind, ablation=cfg.ablation,
+                       seed=int(cfg.seed),
                        iteration=int(iteration), frames=step, **{k: v[step] for k, v in by_step.items()})
             row["constraint_active"] = int(constraint_active(row["cpo_case"]))
             rows.append(row)
@@ -61,12 +62,13 @@ def write_binding(rows, path) -> Path:
 
 
 def plot_binding(rows, path) -> Path:
-    """Training violation rate against iteration, mean over seeds, one line per tightener and one panel per
-    scenario, with each tightener's mean effective limit dashed."""
+    """Training violation rate against iteration, mean over seeds, one line per tightener (and ablation, where
+    not ``full``) and one panel per scenario, with each line's mean effective limit dashed."""
     panels: dict[str, dict] = defaultdict(dict)
     grouped = defaultdict(lambda: defaultdict(list))
     for r in rows:
-        grouped[(r["scenario"], r["tightening"])][r["iteration"]].append((r["train_violation_rate"], r["limit"]))
+        label = r["tightening"] if r["ablation"] == "full" else f"{r['tightening']} ({r['ablation']})"
+        grouped[(r["scenario"], label)][r["iteration"]].append((r["train_violation_rate"], r["limit"]))
     for (scenario, tightening), by_iteration in sorted(grouped.items()):
         its = sorted(by_iteration)
         rate = np.array([np.mean([v for v, _ in by_iteration[i]]) for i in its])

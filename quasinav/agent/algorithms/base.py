@@ -13,6 +13,8 @@ What a baseline changes besides its update is declared here too, so the learner 
   ``in_keys`` and the learner keeps that patch in the batch;
 * :meth:`~ActorUpdate.write_reward` -- its own reward terms, written to ``("next", "shaped_reward")``
   (:attr:`own_reward`), never over the env's ``reward``;
+* :attr:`needs_quasimetric` -- whether its update reads the online quasimetric's ``qm_distance`` (so the
+  learner builds and trains one even where the policy does not see it);
 * :attr:`trains_critics` -- whether the learner's shared :class:`~quasinav.agent.critic_update.CriticUpdate`
   fits the value critics (off: an update without a state-value critic, or with its own);
 * :attr:`learns` -- whether there is anything to update at all (off: a fixed controller, such as a planner
@@ -30,7 +32,7 @@ from torchrl.objectives import LossModule
 
 from quasinav.agent.networks import make_actor
 
-__all__ = ["ActorUpdate"]
+__all__ = ["ActorUpdate", "FixedPolicy", "require_no_tightening"]
 
 
 class ActorUpdate(ABC):
@@ -39,6 +41,7 @@ class ActorUpdate(ABC):
 
     constrained: ClassVar[bool] = True
     trains_critics: ClassVar[bool] = True
+    needs_quasimetric: ClassVar[bool] = False
     own_reward: ClassVar[bool] = False
     learns: ClassVar[bool] = True
 
@@ -78,3 +81,30 @@ class ActorUpdate(ABC):
     def load_state_dict(self, state: dict) -> None:
         if state:
             raise ValueError(f"{type(self).__name__} keeps no state, got keys {sorted(state)}")
+
+
+def require_no_tightening(name: str, tightening) -> None:
+    """Refuse a tightener for algorithm ``name``, which has no constraint to tighten."""
+    if tightening.kind != "none":
+        raise ValueError(f"algo.name={name} has no constraint to tighten: tightening.kind must be none, "
+                         f"got {tightening.kind!r}")
+
+
+class FixedPolicy(ActorUpdate):
+    """A policy that never changes (a planner + controller, the random floor): subclasses give :meth:`make_actor`.
+    The learner skips its update, and training runs no iterations."""
+
+    constrained = False
+    trains_critics = False
+    learns = False
+
+    @classmethod
+    def from_config(cls, actor, critic, cost_critic, algo, tightening) -> FixedPolicy:
+        require_no_tightening(algo.name, tightening)
+        return cls(None)
+
+    def estimate_advantages(self, batch: TensorDictBase) -> None:
+        raise RuntimeError(f"{type(self).__name__} does not learn: there are no advantages to estimate")
+
+    def step(self, flat: TensorDictBase) -> dict[str, float]:
+        raise RuntimeError(f"{type(self).__name__} does not learn: there is no update step")

@@ -10,7 +10,7 @@ from tensordict import TensorDictBase
 from torchrl.objectives import ClipPPOLoss, LossModule
 
 from quasinav.agent.algorithms import register_algorithm
-from quasinav.agent.algorithms.base import ActorUpdate
+from quasinav.agent.algorithms.base import ActorUpdate, require_no_tightening
 from quasinav.agent.batches import minibatches
 
 __all__ = ["FirstOrderActorUpdate", "PPOActorUpdate"]
@@ -55,9 +55,7 @@ class PPOActorUpdate(FirstOrderActorUpdate):
 
     @classmethod
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> PPOActorUpdate:
-        if tightening.kind != "none":
-            raise ValueError(f"algo.name=ppo has no constraint to tighten: tightening.kind must be none, "
-                             f"got {tightening.kind!r}")
+        require_no_tightening("ppo", tightening)
         loss = ClipPPOLoss(actor, critic, clip_epsilon=algo.clip_epsilon, critic_coeff=0.0)
         loss.set_keys(sample_log_prob="action_log_prob")
         loss.make_value_estimator(gamma=algo.gamma, lmbda=algo.gae_lambda)

@@ -21,21 +21,16 @@ evaluation, so every row is evaluated by the same code on the same episodes as t
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
 
 from quasinav.agent.algorithms import register_algorithm
-from quasinav.agent.algorithms.base import ActorUpdate
+from quasinav.agent.algorithms.base import FixedPolicy
 
 __all__ = ["PursuitFollower"]
 
 
 @register_algorithm("ganav_style", "pursuit")
-class PursuitFollower(ActorUpdate):
+class PursuitFollower(FixedPolicy):
     """Pure pursuit along ``algo.route``: the residual actor with a zero residual, never updated."""
-
-    constrained = False
-    trains_critics = False
-    learns = False
 
     @classmethod
     def make_actor(cls, in_key, in_dim, low, high, algo, prior_key):
@@ -48,16 +43,3 @@ class PursuitFollower(ActorUpdate):
             last.weight.zero_()
             last.bias.zero_()
         return actor
-
-    @classmethod
-    def from_config(cls, actor, critic, cost_critic, algo, tightening) -> PursuitFollower:
-        if tightening.kind != "none":
-            raise ValueError(f"algo.name={algo.name} has no constraint to tighten: tightening.kind must be none, "
-                             f"got {tightening.kind!r}")
-        return cls(None)
-
-    def estimate_advantages(self, batch: TensorDictBase) -> None:
-        raise RuntimeError("a pursuit follower does not learn: there are no advantages to estimate")
-
-    def step(self, flat: TensorDictBase) -> dict[str, float]:
-        raise RuntimeError("a pursuit follower does not learn: there is no update step")

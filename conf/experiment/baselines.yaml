@@ -1,0 +1,27 @@
+# @package _global_
+# The baselines issue: one run per method and scenario at the main job's budget (15 iterations x 32 envs in the
+# twin), each evaluated on the same 20 held-out PyBullet episodes per scenario (paired across methods).
+#   quasinav-train -m experiment=baselines hydra/launcher=local                                   # the learners
+#   quasinav-train -m experiment=baselines hydra/launcher=local algo=ganav_style ablation=full,safe_margin
+#   quasinav-train -m experiment=baselines hydra/launcher=local algo=pursuit algo.route=oracle,distance,none ablation=full,safe_margin
+#   quasinav-train -m experiment=baselines hydra/launcher=local algo=random
+#   quasinav-aggregate --in outputs/sweeps/baselines --out results/baselines
+experiment: baselines
+iterations: 15
+checkpoint_every: 5
+algo:
+  target_kl: 0.05
+env:
+  backend: twin
+  num_envs: 32
+  max_steps: 600
+eval:
+  backend: pybullet
+  episodes: 20
+  max_steps: 600
+  workers: 1  # the local launcher already runs two jobs at once on two cores
+hydra:
+  sweeper:
+    params:
+      scenario: undulating,hill,directional
+      algo: quasinav,qrl,terp_style,htron_style,cpo,ppo_lag,ppo
