@@ -1,5 +1,5 @@
 # @package _global_
-# The baselines issue: one run per method and scenario at the main job's budget (15 iterations x 32 envs in the
+# The baselines issue: one run per baseline and scenario at the main job's budget (15 iterations x 32 envs in the
 # twin), each evaluated on the same 20 held-out PyBullet episodes per scenario (paired across methods).
 #   quasinav-train -m experiment=baselines hydra/launcher=local                                   # the learners
 #   quasinav-train -m experiment=baselines hydra/launcher=local algo=ganav_style ablation=full,safe_margin
@@ -24,4 +24,4 @@ hydra:
   sweeper:
     params:
       scenario: undulating,hill,directional
-      algo: quasinav,qrl,terp_style,htron_style,cpo,ppo_lag,ppo
+      algo: qrl,terp_style,htron_style
