@@ -91,6 +91,7 @@ def test_first_order_losses_compute_no_critic_loss_the_critic_update_would_disca
     learner.actor_update.estimate_advantages(batch)
     losses = learner.actor_update.loss(batch[mask])
     assert "loss_objective" in losses.keys() and "loss_critic" not in losses.keys()
+    assert "loss_cost_critic" not in losses.keys()
 
 
 def test_learner_state_round_trips_and_rejects_a_foreign_state():

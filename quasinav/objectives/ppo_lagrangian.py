@@ -34,10 +34,13 @@ class PPOLagrangianLoss(CostCriticMixin, ClipPPOLoss):
         cost_critic_network: cost critic writing ``cost_value``.
         multiplier: a ``LagrangeMultiplier`` or ``PIDLagrangeMultiplier``.
         normalize_advantage: standardise the reward advantage before combining.
+        cost_critic_loss: also return the cost critic's ``loss_cost_critic`` (and its explained variance); off
+            where another update fits the cost critic (the learner's), so no discarded loss is computed.
         **ppo_kwargs: forwarded to ``ClipPPOLoss`` (``clip_epsilon``, ``entropy_coeff``, ...); its
             own advantage normalisation is off, the combination is normalised here.
 
-    Extra outputs: ``loss_cost_critic``, ``cost_explained_variance``, ``lagrange_multiplier``.
+    Extra outputs: ``lagrange_multiplier`` and, with ``cost_critic_loss``, ``loss_cost_critic`` and
+    ``cost_explained_variance``.
 
     As for :class:`~quasinav.objectives.CPOLoss`, :meth:`make_value_estimator` builds the reward GAE
     (``ClipPPOLoss``'s) and a cost GAE on ``("next", cost)``, and :meth:`estimate_advantages` (called by
@@ -100,6 +103,7 @@ class PPOLagrangianLoss(CostCriticMixin, ClipPPOLoss):
         *,
         multiplier: LagrangeMultiplier | PIDLagrangeMultiplier,
         normalize_advantage: bool = True,
+        cost_critic_loss: bool = True,
         **ppo_kwargs,
     ):
         self._cost_value_estimator: GAE | None = None
@@ -107,10 +111,12 @@ class PPOLagrangianLoss(CostCriticMixin, ClipPPOLoss):
         self.cost_critic_network = cost_critic_network
         self.multiplier = multiplier
         self.normalize_reward_advantage = normalize_advantage
+        self.cost_critic_loss = cost_critic_loss
 
     @property
     def out_keys(self):
-        return [*super().out_keys, "loss_cost_critic", "cost_explained_variance", "lagrange_multiplier"]
+        cost = ["loss_cost_critic", "cost_explained_variance"] if self.cost_critic_loss else []
+        return [*super().out_keys, *cost, "lagrange_multiplier"]
 
     @out_keys.setter
     def out_keys(self, values):
@@ -141,8 +147,9 @@ class PPOLagrangianLoss(CostCriticMixin, ClipPPOLoss):
         lam = float(self.multiplier.value)
         td.set(k.advantage, (adv - lam * (cost_adv - cost_adv.mean())) / (1 + lam))
         out = super().forward(td)
-        loss_cost_critic, cost_ev = critic_mse(td, self.cost_critic_network, k.cost_value, k.cost_value_target)
-        out.set("loss_cost_critic", loss_cost_critic)
-        out.set("cost_explained_variance", cost_ev)
+        if self.cost_critic_loss:
+            loss_cost_critic, cost_ev = critic_mse(td, self.cost_critic_network, k.cost_value, k.cost_value_target)
+            out.set("loss_cost_critic", loss_cost_critic)
+            out.set("cost_explained_variance", cost_ev)
         out.set("lagrange_multiplier", torch.tensor(lam))
         return out

@@ -29,7 +29,7 @@ class PPOLagrangianActorUpdate(FirstOrderActorUpdate):
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> PPOLagrangianActorUpdate:
         multiplier = LagrangeMultiplier(lr=algo.lagrangian_lr)
         loss = PPOLagrangianLoss(actor, critic, cost_critic, multiplier=multiplier, clip_epsilon=algo.clip_epsilon,
-                                 critic_coeff=0.0)
+                                 critic_coeff=0.0, cost_critic_loss=False)
         loss.set_keys(cost="unsafe", sample_log_prob="action_log_prob")
         loss.make_value_estimator(gamma=algo.gamma, lmbda=algo.gae_lambda)
         return cls(loss, actor, multiplier=multiplier, tightener=make_tightener(tightening.kind, algo.cost_limit,
