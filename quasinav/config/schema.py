@@ -16,6 +16,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
 from quasinav.agent.algorithms import ALGORITHMS
+from quasinav.agent.distributions import TAIL_DFS
 from quasinav.agent.env_factory import BACKENDS
 from quasinav.planning.route_field import ROUTE_MODES
 from quasinav.quasimetrics import HEADS
@@ -201,6 +202,10 @@ class AlgoConfig:
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
     route_margin_deg: float = 0.0  # the route keeps this far inside the slope / pitch / roll limits (ablation=safe_margin: 5)
+    # htron_style (quasinav.agent.algorithms.htron_style): heavy-tailed REINFORCE
+    student_t_df: float = 1.0  # the policy's Student-t degrees of freedom: 1 (Cauchy) or 2 (closed-form tails)
+    reinforce_steps: int = 1  # Adam steps per iteration on the whole batch's REINFORCE loss
+    reinforce_max_grad_norm: float = 1.0  # each step's gradient-norm clip
 
     def __post_init__(self):
         _open_unit("algo.gamma", self.gamma)
@@ -212,6 +217,11 @@ class AlgoConfig:
                     "shaping_weight"):
             _positive(f"algo.{key}", getattr(self, key))
         _non_negative("algo.route_margin_deg", self.route_margin_deg)
+        if self.student_t_df not in TAIL_DFS:
+            raise ValueError(f"algo.student_t_df must be one of {TAIL_DFS} (a closed-form tail mass), "
+                             f"got {self.student_t_df}")
+        _positive("algo.reinforce_steps", self.reinforce_steps)
+        _positive("algo.reinforce_max_grad_norm", self.reinforce_max_grad_norm)
 
 
 @dataclass
