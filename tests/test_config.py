@@ -80,6 +80,19 @@ def test_wandb_logger_defaults_offline_and_groups(monkeypatch):
 
 
 def test_experiment_presets_compose():
-    for exp in ("table1", "table2", "smoke", "demo", "ablation_small"):
+    for exp in ("table1", "table2", "smoke", "demo", "ablation_small", "binding", "baselines"):
         cfg = compose_config("train", [f"experiment={exp}"])
         assert cfg.experiment == exp
+
+
+@pytest.mark.parametrize("overrides, margin, ablation", [
+    ([], 0.0, "full"),  # the defaults: only the hard limits in the route graph
+    (["ablation=safe_margin"], 5.0, "safe_margin"),
+    (["experiment=binding"], 0.0, "full"),
+    (["experiment=binding", "ablation=safe_margin"], 5.0, "safe_margin"),  # an experiment must not mask the ablation
+    (["experiment=demo"], 5.0, "safe_margin"),  # the main job keeps the hand-set margin, and says so
+    (["experiment=demo", "ablation=full"], 0.0, "full"),
+])
+def test_route_margin_comes_from_the_ablation_not_the_experiment(overrides, margin, ablation):
+    cfg = compose_config("train", overrides)
+    assert cfg.algo.route_margin_deg == margin and cfg.ablation == ablation and cfg.algo.cost_limit == 0.02
