@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from quasinav.analysis.aggregate import find_runs, load_runs, write_tables
-from quasinav.analysis.safety_binding import binding_rows, plot_binding, write_binding
+from quasinav.analysis.reports import machine_description
+from quasinav.analysis.safety_binding import binding_rows, plot_binding, write_binding, write_safety_report
 
 
 def main(argv=None) -> None:
@@ -33,8 +34,10 @@ def main(argv=None) -> None:
     print(f"wrote {write_binding(rows, args.out / 'binding.csv')} ({len(rows)} rows)")
     print(f"wrote {plot_binding(rows, args.out / 'violation_vs_iteration.png')}")
     command = shlex.join(["python", "scripts/safety_binding.py", *(argv if argv is not None else sys.argv[1:])])
-    for path in write_tables(load_runs(args.inputs), args.out, command):
+    runs = load_runs(args.inputs)
+    for path in write_tables(runs, args.out, command):
         print(f"wrote {path}")
+    print(f"wrote {write_safety_report(rows, runs, args.out / 'binding.md', command, machine_description())}")
     late = [r["constraint_active"] for r in rows
             if r["tightening"] == "pi" and r["ablation"] == "full" and r["iteration"] > 5]
     print(f"constraint_active_share_pi_after_5: {np.mean(late) if late else float('nan'):.3f}")

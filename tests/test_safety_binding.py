@@ -5,7 +5,8 @@ import csv
 import pytest
 from omegaconf import OmegaConf
 
-from quasinav.analysis.safety_binding import COLUMNS, binding_rows, plot_binding, write_binding
+from quasinav.analysis.safety_binding import (COLUMNS, binding_rows, binding_summary, paired_against, plot_binding,
+                                              write_binding)
 from quasinav.safe import constraint_active
 from quasinav.training.run_logger import read_metrics
 from quasinav.config.compose import compose_config
@@ -39,3 +40,31 @@ def test_runs_without_a_cpo_step_are_skipped(tmp_path):
     run(cfg, tmp_path / "ppo")
     assert OmegaConf.load(tmp_path / "ppo" / "config.yaml").algo.name == "ppo"
     assert binding_rows([tmp_path / "ppo"]) == []
+
+
+def _row(tightening, seed, iteration, active, rate, ablation="full"):
+    return dict(scenario="hill", tightening=tightening, ablation=ablation, seed=seed, iteration=iteration,
+                constraint_active=active, train_violation_rate=rate, limit=0.01)
+
+
+def test_binding_summary_counts_only_the_iterations_after_the_fifth():
+    rows = [_row("pi", 0, 5, 0, 0.9), _row("pi", 0, 6, 1, 0.04), _row("pi", 1, 7, 0, 0.02),
+            _row("none", 0, 6, 1, 0.1, ablation="safe_margin")]
+    summary = {r["tightening"]: r for r in binding_summary(rows)}
+    assert set(summary) == {"pi", "none (safe_margin)"}
+    assert summary["pi"]["active_share"] == 0.5 and summary["pi"]["seeds"] == 2
+    assert summary["pi"]["train_violation_rate"] == pytest.approx(0.03)
+
+
+def test_paired_differences_pair_each_tightener_with_none_on_the_same_seed():
+    def run_record(tightening, seed, violation, success, ablation="full"):
+        return dict(config={"scenario.name": "hill", "tightening.kind": tightening, "seed": seed, "ablation": ablation},
+                    metrics=dict(violation_rate=violation, violation_episodes=0.5, success_rate=success,
+                                 energy_per_progress_m=None))
+    runs = [run_record("none", 0, 0.10, 0.5), run_record("none", 1, 0.20, 0.0), run_record("pi", 0, 0.05, 0.5),
+            run_record("pi", 1, 0.10, 1.0), run_record("pi", 2, 0.0, 1.0),  # seed 2 has no partner: left out
+            run_record("none", 0, 0.0, 1.0, ablation="safe_margin")]  # another ablation: not a partner
+    (row,) = paired_against(runs)
+    assert row["tightening"] == "pi" and row["seeds"] == 2
+    assert row["violation_rate"] == pytest.approx([-5.0, -10.0]) and row["success_rate"] == pytest.approx([0.0, 100.0])
+    assert all(v != v for v in row["energy_per_progress_m"])  # undefined stays undefined (NaN), never 0

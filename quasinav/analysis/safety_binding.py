@@ -19,11 +19,18 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
+from quasinav.analysis.confidence import format_mean_ci
 from quasinav.evaluation.figures import save_figure, violation_figure
 from quasinav.safe import constraint_active
 from quasinav.training.run_logger import read_metrics
 
-__all__ = ["COLUMNS", "binding_rows", "write_binding", "plot_binding"]
+__all__ = ["COLUMNS", "binding_rows", "write_binding", "plot_binding", "binding_summary", "paired_against",
+           "write_safety_report"]
+
+PAIRED_METRICS = (("violation_rate", "held-out violations (% of steps)", 100.0),
+                  ("violation_episodes", "episodes with a violation (%)", 100.0),
+                  ("success_rate", "success (%)", 100.0),
+                  ("energy_per_progress_m", "energy (J per m of progress)", 1.0))
 
 COLUMNS = ["scenario", "tightening", "ablation", "seed", "iteration", "train_violation_rate", "margin", "limit",
            "constraint_active", "cpo_case", "gap", "accepted", "kl", "frames"]
@@ -75,3 +82,69 @@ def plot_binding(rows, path) -> Path:
         limit = np.array([np.mean([lim for _, lim in by_iteration[i]]) for i in its])
         panels[scenario][tightening] = (np.array(its), rate, limit)
     return save_figure(violation_figure(dict(panels)), path)
+
+
+def _label(tightening: str, ablation: str) -> str:
+    return tightening if ablation == "full" else f"{tightening} ({ablation})"
+
+
+def binding_summary(rows, after: int = 5) -> list[dict]:
+    """Per (scenario, tightener): the share of iterations after ``after`` with the constraint active, and the
+    training violation rate and effective limit over those iterations (mean over seeds and iterations)."""
+    groups = defaultdict(list)
+    for r in rows:
+        if r["iteration"] > after:
+            groups[(r["scenario"], _label(r["tightening"], r["ablation"]))].append(r)
+    return [dict(scenario=scenario, tightening=label, seeds=len({r["seed"] for r in rs}),
+                 active_share=float(np.mean([r["constraint_active"] for r in rs])),
+                 train_violation_rate=float(np.mean([r["train_violation_rate"] for r in rs])),
+                 limit=float(np.mean([r["limit"] for r in rs])))
+            for (scenario, label), rs in sorted(groups.items())]
+
+
+def paired_against(runs, baseline: str = "none") -> list[dict]:
+    """Held-out differences ``tightener - baseline`` per scenario, paired by seed (the same held-out episodes),
+    for each of :data:`PAIRED_METRICS`; ``runs`` as :func:`~quasinav.analysis.aggregate.load_runs` gives them
+    (``ablation=full`` runs only)."""
+    by_key = {}
+    for r in runs:
+        c = r["config"]
+        if c["ablation"] == "full":
+            by_key[(c["scenario.name"], c["tightening.kind"], c["seed"])] = r["metrics"]
+    out = []
+    for scenario, tightening in sorted({(s, t) for s, t, _ in by_key if t != baseline}):
+        seeds = sorted(seed for s, t, seed in by_key if (s, t) == (scenario, tightening)
+                       and (scenario, baseline, seed) in by_key)
+        row = dict(scenario=scenario, tightening=tightening, seeds=len(seeds))
+        for metric, _, scale in PAIRED_METRICS:
+            diffs = [scale * (_num(by_key[(scenario, tightening, s)][metric]) - _num(by_key[(scenario, baseline, s)][metric]))
+                     for s in seeds]
+            row[metric] = diffs
+        out.append(row)
+    return out
+
+
+def _num(value) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def write_safety_report(rows, runs, path, command: str, machine: str) -> Path:
+    """``binding.md``: the binding summary and the paired held-out differences against ``none``."""
+    lines = ["# Does the constraint bind, and does tightening help?", "", f"Command: `{command}`",
+             f"Machine: {machine}; training in the twin, held-out evaluation in PyBullet on the same episodes for "
+             "every run of a scenario and seed.", "",
+             "## Binding (training iterations after the fifth)", "",
+             "| scenario | tightening | seeds | constraint active | train violation rate | effective limit |",
+             "|---|---|---|---|---|---|"]
+    for r in binding_summary(rows):
+        lines.append(f"| {r['scenario']} | {r['tightening']} | {r['seeds']} | {100 * r['active_share']:.0f}% | "
+                     f"{100 * r['train_violation_rate']:.2f}% | {100 * r['limit']:.2f}% |")
+    lines += ["", "## Held-out differences against `tightening=none` (paired by seed; mean ± 95% t-interval)", "",
+              "| scenario | tightening | " + " | ".join(label for _, label, _ in PAIRED_METRICS) + " |",
+              "|---|---|" + "---|" * len(PAIRED_METRICS)]
+    for r in paired_against(runs):
+        cells = [format_mean_ci(r[metric], 2 if scale == 100.0 else 1) for metric, _, scale in PAIRED_METRICS]
+        lines.append(f"| {r['scenario']} | {r['tightening']} | " + " | ".join(cells) + " |")
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n")
+    return path
