@@ -33,7 +33,7 @@ from tensordict import TensorDictBase
 from torchrl.modules import ProbabilisticActor
 
 from quasinav.agent.algorithms import register_algorithm
-from quasinav.agent.algorithms.base import ActorUpdate
+from quasinav.agent.algorithms.base import ActorUpdate, require_no_tightening
 from quasinav.agent.distributions import TanhStudentT
 from quasinav.objectives import ReinforceLoss
 
@@ -78,9 +78,7 @@ class HTRONActorUpdate(ActorUpdate):
 
     @classmethod
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> HTRONActorUpdate:
-        if tightening.kind != "none":
-            raise ValueError(f"algo.name={algo.name} has no constraint to tighten: tightening.kind must be none, "
-                             f"got {tightening.kind!r}")
+        require_no_tightening(algo.name, tightening)
         loss = ReinforceLoss(actor, baseline="batch_mean")
         loss.set_keys(sample_log_prob="action_log_prob")
         loss.make_value_estimator(gamma=algo.gamma)
