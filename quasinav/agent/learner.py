@@ -98,6 +98,8 @@ class Learner:
         self.guidance = self._guidance(scenarios) if self.route != "none" else None
         self.observation_keys, self.input_keys = _reads_and_writes([*([self.guidance] if self.guidance else []),
                                                                     *self.prepare])
+        # the sensing patches kept in the batch: those the inputs read and those the actor reads itself (make_actor)
+        self.patch_keys = [key for key in PATCH_KEYS if key in self.observation_keys or key in self.actor.in_keys]
         self.policy = self._policy(self.guidance)
         self.actor_update = make_actor_update(a.name, self.actor, self.critic, self.cost_critic, a, _plain(tightening))
         if self.shaping_weight is not None or algorithm.own_reward:
@@ -152,7 +154,7 @@ class Learner:
     def collect(self, env, max_steps: int) -> tuple[TensorDictBase, torch.Tensor]:
         """One iteration's batch and mask (:func:`~quasinav.agent.collect.collect_episodes` of :attr:`policy`,
         routes planned after the reset), without the raw sensing patches that the policy does not read."""
-        unread = [key for key in PATCH_KEYS if key not in self.observation_keys]
+        unread = [key for key in PATCH_KEYS if key not in self.patch_keys]
         return collect_episodes(env, self.policy, max_steps, on_reset=self.begin_episodes, drop=unread)
 
     def _write_inputs(self, td: TensorDictBase) -> None:

@@ -172,7 +172,8 @@ class QuasimetricConfig:
 
 @dataclass
 class AlgoConfig:
-    """The learner: CPO-family (quasinav, cpo) or first-order (ppo_lag, ppo), and the quasimetric uses."""
+    """The learner: CPO-family (quasinav, cpo), first-order (ppo_lag, ppo) or off-policy (terp_style), and the
+    quasimetric uses."""
 
     name: AlgoName = AlgoName.quasinav
     gamma: float = 0.99
@@ -201,6 +202,14 @@ class AlgoConfig:
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
     route_margin_deg: float = 0.0  # the route keeps this far inside the slope / pitch / roll limits (ablation=safe_margin: 5)
+    # off-policy learners (terp_style: DDPG on a replay buffer to which every iteration's episodes are appended)
+    replay_size: int = 50_000  # transitions kept; all of them go into each checkpoint (bit-exact resume)
+    utd_ratio: float = 0.25  # gradient steps per new transition, each on minibatch_size replayed transitions
+    target_tau: float = 0.005  # Polyak rate of the target actor and critic
+    exploration_std: float = 0.3  # fixed pre-tanh std of the Tanh-Normal's exploration noise (DDPG's action noise)
+    # terp_style's reward (quasinav.agent.algorithms.terp_style.terp_reward): TERP's relative weights times this
+    terp_reward_scale: float = 0.01
+    terp_patch_spacing: float = 0.25  # m between elevation_patch samples (the env's: the map resolution)
 
     def __post_init__(self):
         _open_unit("algo.gamma", self.gamma)
@@ -212,6 +221,10 @@ class AlgoConfig:
                     "shaping_weight"):
             _positive(f"algo.{key}", getattr(self, key))
         _non_negative("algo.route_margin_deg", self.route_margin_deg)
+        for key in ("replay_size", "utd_ratio", "exploration_std", "terp_reward_scale", "terp_patch_spacing"):
+            _positive(f"algo.{key}", getattr(self, key))
+        if not 0 < self.target_tau <= 1:
+            raise ValueError(f"algo.target_tau must lie in (0, 1], got {self.target_tau}")
 
 
 @dataclass

@@ -6,7 +6,7 @@ plus ``conf/algo/<name>.yaml``, with no string branch anywhere else.
 
 Example:
     >>> sorted(ALGORITHMS)
-    ['cpo', 'ppo', 'ppo_lag', 'quasinav']
+    ['cpo', 'ganav_style', 'ppo', 'ppo_lag', 'pursuit', 'quasinav', 'terp_style']
     >>> ALGORITHMS["quasinav"].__name__, ALGORITHMS["ppo"].constrained
     ('CPOActorUpdate', False)
 """
