@@ -173,7 +173,8 @@ class QuasimetricConfig:
 
 @dataclass
 class AlgoConfig:
-    """The learner: CPO-family (quasinav, cpo) or first-order (ppo_lag, ppo), and the quasimetric uses."""
+    """The learner: CPO-family (quasinav, cpo), first-order (ppo_lag, ppo) or off-policy (terp_style), and the
+    quasimetric uses."""
 
     name: AlgoName = AlgoName.quasinav
     gamma: float = 0.99
@@ -206,6 +207,14 @@ class AlgoConfig:
     student_t_df: float = 1.0  # the policy's Student-t degrees of freedom: 1 (Cauchy) or 2 (closed-form tails)
     reinforce_steps: int = 1  # Adam steps per iteration on the whole batch's REINFORCE loss
     reinforce_max_grad_norm: float = 1.0  # each step's gradient-norm clip
+    # off-policy learners (terp_style: DDPG on a replay buffer to which every iteration's episodes are appended)
+    replay_size: int = 50_000  # transitions kept; all of them go into each checkpoint (bit-exact resume)
+    utd_ratio: float = 0.25  # gradient steps per new transition, each on minibatch_size replayed transitions
+    target_tau: float = 0.005  # Polyak rate of the target actor and critic
+    exploration_std: float = 0.3  # fixed pre-tanh std of the Tanh-Normal's exploration noise (DDPG's action noise)
+    # terp_style's reward (quasinav.agent.algorithms.terp_style.terp_reward): TERP's relative weights times this
+    terp_reward_scale: float = 0.01
+    terp_patch_spacing: float = 0.25  # m between elevation_patch samples (the env's: the map resolution)
 
     def __post_init__(self):
         _open_unit("algo.gamma", self.gamma)
@@ -222,6 +231,10 @@ class AlgoConfig:
                              f"got {self.student_t_df}")
         _positive("algo.reinforce_steps", self.reinforce_steps)
         _positive("algo.reinforce_max_grad_norm", self.reinforce_max_grad_norm)
+        for key in ("replay_size", "utd_ratio", "exploration_std", "terp_reward_scale", "terp_patch_spacing"):
+            _positive(f"algo.{key}", getattr(self, key))
+        if not 0 < self.target_tau <= 1:
+            raise ValueError(f"algo.target_tau must lie in (0, 1], got {self.target_tau}")
 
 
 @dataclass

@@ -6,7 +6,7 @@ plus ``conf/algo/<name>.yaml``, with no string branch anywhere else.
 
 Example:
     >>> sorted(ALGORITHMS)
-    ['cpo', 'ganav_style', 'htron_style', 'ppo', 'ppo_lag', 'pursuit', 'qrl', 'quasinav', 'random']
+    ['cpo', 'ganav_style', 'htron_style', 'ppo', 'ppo_lag', 'pursuit', 'qrl', 'quasinav', 'random', 'terp_style']
     >>> ALGORITHMS["quasinav"].__name__, ALGORITHMS["ppo"].constrained
     ('CPOActorUpdate', False)
 """
