@@ -162,7 +162,7 @@ def test_actor_reads_the_patch_with_fixed_exploration_noise_and_deterministic_ta
 
 
 def test_one_ddpg_step_moves_actor_critic_and_targets_and_fills_the_buffer():
-    learner = _learner()
+    learner = _learner("algo.utd_ratio=0.25")
     update = learner.actor_update
     assert isinstance(update, TERPStyleUpdate) and not update.trains_critics and not update.constrained
     actor0, critic0 = _params(learner.actor), [p.clone() for p in update.critic_params]
