@@ -16,9 +16,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import torch
-from torchrl.data import Bounded
-from torchrl.envs.utils import RandomPolicy
 
+from quasinav.agent.algorithms.random_policy import UniformActor
 from quasinav.cli.arguments import parser_for
 from quasinav.config.compose import compose_config
 from quasinav.config.schema import option
@@ -42,12 +41,11 @@ ROWS = [
 ]
 
 
-def random_policy_for(scenario) -> RandomPolicy:
-    """A uniform random (v, omega) policy over the env's action bounds, for one env."""
+def random_policy_for(scenario) -> UniformActor:
+    """The uniform random (v, omega) policy of ``algo=random`` over the env's action bounds, for one env."""
     robot, settings = RobotConstants(), EnvSettings()
-    low = torch.tensor([[settings.v_min, -robot.omega_max]])
-    high = torch.tensor([[robot.v_max, robot.omega_max]])
-    return RandomPolicy(Bounded(low=low, high=high, shape=(1, 2)))
+    return UniformActor("observation", torch.tensor([settings.v_min, -robot.omega_max]),
+                        torch.tensor([robot.v_max, robot.omega_max]))
 
 
 def format_table(learned: dict, random: dict) -> str:
@@ -83,7 +81,8 @@ def main(argv=None) -> None:
     learned = result["eval"]
     heading = (f"{option(cfg.scenario.name)} scenario, {learned['episodes']} held-out episodes in "
                f"{learned['backend']}, after {result['frames']} training frames ({result['iterations']} iterations, "
-               f"{cfg.env.backend.name}, seed {cfg.seed}):")
+               f"{cfg.env.backend.name}, seed {cfg.seed}; ablation {cfg.ablation}: route margin "
+               f"{cfg.algo.route_margin_deg:g} deg, cost limit {100 * cfg.algo.cost_limit:g}% of steps):")
     print(f"\n{heading}\n{format_table(learned, random)}\n\ntrajectory figure: {learned['figure']}")
     if args.report:
         command = shlex.join(["quasinav-demo", *(argv if argv is not None else sys.argv[1:])])
