@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from quasinav.agent.algorithms import ALGORITHMS
@@ -18,6 +18,7 @@ from quasinav.agent.modules import DeterministicAction
 from quasinav.config.compose import compose_config
 from quasinav.costs import Failure
 from quasinav.training.loop import run
+from reference_checks import assert_same
 
 LOW, HIGH = torch.tensor([-1.0, -2.0]), torch.tensor([1.0, 2.0])
 OBS_DIM = 5
@@ -44,23 +45,6 @@ def _transitions(n=32, p=16, seed=1):
 
 def _params(module):
     return [p.detach().clone() for p in module.parameters()]
-
-
-def _assert_same(a, b, path=""):
-    if isinstance(a, torch.Tensor):
-        assert torch.equal(a, b), path
-    elif isinstance(a, TensorDictBase):
-        assert a.shape == b.shape and bool((a == b).all()), path
-    elif isinstance(a, dict):
-        assert a.keys() == b.keys(), path
-        for k in a:
-            _assert_same(a[k], b[k], f"{path}/{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b)):
-            _assert_same(x, y, f"{path}[{i}]")
-    else:
-        assert a == b, path
 
 
 # ---------------------------------------------------------------- attention encoder
@@ -188,15 +172,15 @@ def test_ddpg_is_deterministic_and_its_checkpoint_restores_bit_exactly():
     assert len(state["actor_update"]["buffer"]["contents"]) == 32
     b = _learner(seed=3)  # different initial weights: everything comes from the checkpoint
     b.load_state_dict(state)
-    _assert_same(b.state_dict(), state)
+    assert_same(b.state_dict(), state)
     again = _learner()
     torch.manual_seed(5)
     again.actor_update.step(first)
     for learner in (a, b, again):
         torch.manual_seed(7)
         learner.actor_update.step(second)
-    _assert_same(a.state_dict(), b.state_dict())
-    _assert_same(a.state_dict(), again.state_dict())
+    assert_same(a.state_dict(), b.state_dict())
+    assert_same(a.state_dict(), again.state_dict())
 
 
 # ---------------------------------------------------------------- config
@@ -243,4 +227,4 @@ def test_smoke_training_writes_eval_json_and_resume_is_bitwise_equivalent(tmp_pa
 
     straight = learner_state(tmp_path / "straight")
     assert len(straight["actor_update"]["buffer"]["contents"]) == out["frames"]
-    _assert_same(straight, learner_state(tmp_path / "split"))
+    assert_same(straight, learner_state(tmp_path / "split"))

@@ -1,7 +1,6 @@
 """Baselines: the fixed planner + pursuit rows (GANav-inspired class-cost planner, oracle, shortest safe path,
 straight line) and QRL: what each reads, that the non-learners never change, and that each runs end to end."""
 
-import heapq
 import json
 
 import numpy as np
@@ -17,27 +16,9 @@ from quasinav.planning.class_cost import class_cost_per_metre
 from quasinav.planning.route_field import RouteGuidance
 from quasinav.terrain import make_scenario
 from quasinav.training.loop import build, run
+from reference_checks import heap_dijkstra
 
 SMOKE = ["experiment=smoke", "logger=none"]
-
-
-def _dijkstra_to(goal: int, n: int, edges: dict[tuple[int, int], float]) -> np.ndarray:
-    """Textbook Dijkstra over the reversed edges: cost from every node to ``goal``."""
-    into = {}
-    for (a, b), w in edges.items():
-        into.setdefault(b, []).append((a, w))
-    dist = np.full(n, np.inf)
-    dist[goal] = 0.0
-    heap = [(0.0, goal)]
-    while heap:
-        d, node = heapq.heappop(heap)
-        if d > dist[node]:
-            continue
-        for prev, w in into.get(node, ()):
-            if d + w < dist[prev]:
-                dist[prev] = d + w
-                heapq.heappush(heap, (d + w, prev))
-    return dist
 
 
 def test_class_cost_route_equals_a_direct_dijkstra_on_the_class_cost_map():
@@ -55,7 +36,7 @@ def test_class_cost_route_equals_a_direct_dijkstra_on_the_class_cost_map():
     goal_xy = graph.xy[goal_node]
     guide.goal_radius = 1e-6  # start the search at exactly the goal node
     guide.plan(torch.tensor([0]), torch.tensor(goal_xy[None], dtype=torch.float32))
-    expected = _dijkstra_to(goal_node, graph.xy.shape[0], edges)
+    expected = heap_dijkstra({(b, a): w for (a, b), w in edges.items()}, graph.xy.shape[0], goal_node)  # to the goal
     reached = np.isfinite(expected)
     assert reached.sum() > 0.5 * reached.size
     lengths = np.array([np.linalg.norm(graph.xy[b] - graph.xy[a]) for a, b in zip(coo.row, coo.col)])

@@ -1,7 +1,6 @@
 """Oracle planner: against a brute-force Dijkstra, asymmetry, straight-line bound, errors."""
 
 import dataclasses
-import heapq
 import math
 
 import numpy as np
@@ -10,6 +9,7 @@ import pytest
 from quasinav.costs import EnergyModel
 from quasinav.planning import NoPathError, build_cost_graph, oracle_plan, path_cost, path_energy, straight_line_cost
 from quasinav.terrain import TerrainMap, make_scenario, plane_scenario
+from reference_checks import heap_dijkstra
 
 
 def _brute_force_edges(sc):
@@ -52,24 +52,6 @@ def _brute_force_edges(sc):
     return edges
 
 
-def _heap_dijkstra(edges, n, source):
-    adj = [[] for _ in range(n)]
-    for (u, v), w in edges.items():
-        adj[u].append((v, w))
-    dist = [math.inf] * n
-    dist[source] = 0.0
-    heap = [(0.0, source)]
-    while heap:
-        d, u = heapq.heappop(heap)
-        if d > dist[u]:
-            continue
-        for v, w in adj[u]:
-            if d + w < dist[v]:
-                dist[v] = d + w
-                heapq.heappush(heap, (dist[v], v))
-    return np.array(dist)
-
-
 @pytest.mark.parametrize("name", ["undulating", "hill"])
 def test_graph_and_oracle_match_brute_force_dijkstra(name):
     sc = make_scenario(name, seed=5, size=20, resolution=1.0, n_rocks=3, hill_sigma=3.0, hill_height=3.0)
@@ -81,7 +63,7 @@ def test_graph_and_oracle_match_brute_force_dijkstra(name):
     np.testing.assert_allclose([ours[k] for k in edges], list(edges.values()), rtol=1e-9)
     n = graph.shape[0] * graph.shape[1]
     source = int(np.flatnonzero(graph.safe)[0])
-    reference = _heap_dijkstra(edges, n, source)
+    reference = heap_dijkstra(edges, n, source)
     from scipy.sparse import csgraph
 
     got = csgraph.dijkstra(graph.matrix, indices=source)

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from tensordict import TensorDictBase
 
 from quasinav.training.checkpoint import CheckpointError
 from quasinav.config.compose import compose_config
@@ -20,6 +19,7 @@ from quasinav.evaluation.held_out import evaluate_policy, held_out_episodes
 from quasinav.planning import oracle_plan, path_energy
 from quasinav.training.run_logger import read_metrics
 from quasinav.training.loop import build, run
+from reference_checks import assert_same
 
 SMOKE = ["experiment=smoke", "logger=csv"]
 
@@ -47,29 +47,12 @@ def _learner_state(run_dir):
     return torch.load(Path(run_dir) / "checkpoints" / "latest.pt", weights_only=False)["learner"]
 
 
-def _assert_same(a, b, path=""):
-    if isinstance(a, torch.Tensor):
-        assert torch.equal(a, b), path
-    elif isinstance(a, TensorDictBase):
-        assert a.shape == b.shape and bool((a == b).all()), path
-    elif isinstance(a, dict):
-        assert a.keys() == b.keys(), path
-        for k in a:
-            _assert_same(a[k], b[k], f"{path}/{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b)):
-            _assert_same(x, y, f"{path}[{i}]")
-    else:
-        assert a == b, path
-
-
 def test_resume_is_bitwise_equivalent(tmp_path):
     base = [*SMOKE, "checkpoint_every=2", "eval.episodes=1"]
     run(compose_config("train", [*base, "iterations=4"]), tmp_path / "straight")
     run(compose_config("train", [*base, "iterations=2"]), tmp_path / "split")
     run(compose_config("train", [*base, "iterations=4", f"resume={tmp_path / 'split'}"]), tmp_path / "split")
-    _assert_same(_learner_state(tmp_path / "straight"), _learner_state(tmp_path / "split"))
+    assert_same(_learner_state(tmp_path / "straight"), _learner_state(tmp_path / "split"))
     straight = read_metrics(tmp_path / "straight" / "metrics.csv")["train/episode_return"]
     split = read_metrics(tmp_path / "split" / "metrics.csv")["train/episode_return"]
     assert straight == split
