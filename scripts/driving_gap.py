@@ -1,0 +1,83 @@
+"""Where the energy goes: a run's held-out episodes against the grid-optimal route, term by term.
+
+    python scripts/driving_gap.py --run results/demo/run --out results/driving_gap.md
+
+Reads the run's ``config.yaml`` and its evaluation's ``episodes/<k>.json`` (driven positions and oracle waypoints),
+prices both with the energy model's terms (:mod:`quasinav.analysis.driving_gap`) on each episode's map, and
+reports, over the episodes that reached the goal, how much of the excess over the oracle each term carries.
+Last line: ``driven_over_oracle_energy: <sum of driven terms / sum of oracle terms>``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from quasinav.analysis.driving_gap import TERMS, episode_gap
+from quasinav.analysis.reports import machine_description, write_report
+from quasinav.costs import EnergyModel
+from quasinav.envs import EnvSettings
+from quasinav.terrain import make_scenario
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", type=Path, required=True, help="a run folder (config.yaml and episodes/)")
+    parser.add_argument("--out", type=Path, default=Path("results/driving_gap.md"))
+    args = parser.parse_args(argv)
+    cfg = OmegaConf.load(args.run / "config.yaml")
+    files = sorted((args.run / "episodes").glob("*.json"), key=lambda p: int(p.stem))
+    if not files:
+        raise SystemExit(f"no episodes/<k>.json below {args.run}: evaluate the run first")
+    dt = EnvSettings().control_dt
+    gaps = []
+    for path in files:
+        record = json.loads(path.read_text())
+        scenario = make_scenario(cfg.scenario.name, record["map_seed"], **dict(cfg.scenario.params))
+        gaps.append((record["index"], episode_gap(scenario, record, dt)))
+    reached = [g for _, g in gaps if g["reached"]]
+    if not reached:
+        raise SystemExit("no episode reached the goal: there is no route-to-route comparison to make")
+    total = {side: {k: sum(g[side][k] for g in reached) for k in (*TERMS, "time_s", "length_m")}
+             for side in ("driven", "oracle")}
+    driven, oracle = (sum(total[s][k] for k in TERMS) for s in ("driven", "oracle"))
+    excess = driven - oracle
+    command = shlex.join(["python", "scripts/driving_gap.py", *(argv if argv is not None else sys.argv[1:])])
+    lines = ["# Where the energy goes: driven episodes vs the grid-optimal route", "", f"- command: `{command}`",
+             f"- machine: {machine_description()}",
+             f"- run: `{args.run}` ({cfg.scenario.name}, {cfg.algo.name}, ablation {cfg.ablation}, seed {cfg.seed}); "
+             f"{len(gaps)} held-out episodes, {len(reached)} reached the goal (the sums below are over those)", "",
+             "Both sides priced by the same energy model terms on the episode's map: the driven side step by step "
+             "from the 10 Hz positions, the oracle route segment by segment at the nominal "
+             f"{EnergyModel().config.nominal_speed:g} m/s (it has no acceleration or turning term).", "",
+             "| term | driven (J) | oracle route (J) | excess (J) | share of the excess |", "|---|---|---|---|---|"]
+    for k in TERMS:
+        d, o = total["driven"][k], total["oracle"][k]
+        lines.append(f"| {k} | {d:.0f} | {o:.0f} | {d - o:+.0f} | {100 * (d - o) / excess:.0f}% |")
+    lines += [f"| **sum** | {driven:.0f} | {oracle:.0f} | {excess:+.0f} | 100% |", "",
+              f"- driven / oracle (model terms): {driven / oracle:.3f}; the episodes' own energy over the oracle's: "
+              f"{sum(g['measured_J'] for g in reached) / sum(g['oracle_J'] for g in reached):.3f} "
+              f"(driven terms / episode energy: {driven / sum(g['measured_J'] for g in reached):.3f})",
+              f"- time: {total['driven']['time_s']:.0f} s driven vs {total['oracle']['time_s']:.0f} s at the nominal "
+              f"speed; path length {total['driven']['length_m']:.0f} m vs {total['oracle']['length_m']:.0f} m; "
+              f"mean speed {total['driven']['length_m'] / total['driven']['time_s']:.2f} m/s; stopped (< 0.05 m/s) "
+              f"{sum(g['driven']['stopped_s'] for g in reached):.0f} s", "",
+              "| episode | reached | driven J | oracle J | time s (driven / oracle) | length m (driven / oracle) |",
+              "|---|---|---|---|---|---|"]
+    for index, g in gaps:
+        lines.append(f"| {index} | {'yes' if g['reached'] else 'no'} | {sum(g['driven'][k] for k in TERMS):.0f} | "
+                     f"{sum(g['oracle'][k] for k in TERMS):.0f} | {g['driven']['time_s']:.0f} / "
+                     f"{g['oracle']['time_s']:.0f} | {g['driven']['length_m']:.1f} / {g['oracle']['length_m']:.1f} |")
+    write_report(args.out, lines)
+    print(f"wrote {args.out}")
+    print(f"driven_over_oracle_energy: {driven / oracle:.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""The driving-gap breakdown: each energy term integrated from positions, against hand-priced motions."""
+
+import math
+
+import numpy as np
+import pytest
+
+from quasinav.analysis.driving_gap import TERMS, driven_terms, episode_gap, route_terms
+from quasinav.costs import EnergyModel
+from quasinav.terrain import plane_scenario
+
+C, ROBOT = EnergyModel().config, EnergyModel().robot
+
+
+def test_straight_drive_on_the_flat_prices_each_term_by_hand():
+    sc = plane_scenario(soil="grass")
+    crr = float(sc.terrain.rolling_resistance[0, 0])
+    v, dt, n = 0.5, 0.1, 80
+    xy = np.column_stack([-4 + v * dt * np.arange(n + 1), np.zeros(n + 1)])
+    t = driven_terms(sc, xy, dt)
+    T = n * dt
+    assert t["time_s"] == pytest.approx(T) and t["length_m"] == pytest.approx(v * T)
+    assert t["base"] == pytest.approx(C.p_base * T)
+    assert t["speed_losses"] == pytest.approx(C.k_v * v**2 * T)
+    assert t["terrain"] == pytest.approx(ROBOT.mass * C.g * crr * v * T / C.eta, rel=1e-6)
+    assert t["turning"] == pytest.approx(0.0, abs=1e-9) and t["stopped_s"] == 0.0
+    # the only acceleration: from rest to v in the first step
+    assert t["acceleration"] == pytest.approx(ROBOT.mass * (v / dt) * v / C.eta * dt)
+
+
+def test_climbing_costs_m_g_dz_over_eta_and_standing_still_costs_only_base_power():
+    slope = 0.1
+    sc = plane_scenario(gradient=(slope, 0.0))
+    crr = float(sc.terrain.rolling_resistance[0, 0])
+    xy = np.column_stack([np.linspace(-4, 4, 101), np.zeros(101)])
+    t = driven_terms(sc, xy, 0.1)
+    dz = 8 * slope
+    assert t["terrain"] == pytest.approx(ROBOT.mass * C.g * (crr * 8 + dz) / C.eta, rel=1e-3)
+    still = driven_terms(sc, np.zeros((51, 2)), 0.1)
+    assert still["base"] == pytest.approx(C.p_base * 5.0) and still["stopped_s"] == pytest.approx(5.0)
+    assert all(still[k] == pytest.approx(0.0, abs=1e-9) for k in TERMS if k != "base")
+
+
+def test_a_quarter_circle_turn_costs_the_scrub_of_its_heading_change():
+    sc = plane_scenario()
+    mu = float(sc.terrain.friction[0, 0])
+    a = np.linspace(0, math.pi / 2, 201)
+    xy = np.column_stack([3 * np.cos(a) - 3, 3 * np.sin(a)])
+    t = driven_terms(sc, xy, 0.1)
+    # omega integrates to the heading change (the first step's turn is not seen: one step of 200)
+    expected = mu * ROBOT.mass * C.g * (ROBOT.wheelbase / 2) * (math.pi / 2) / C.eta
+    assert t["turning"] == pytest.approx(expected, rel=0.02)
+
+
+def test_route_terms_match_the_energy_models_segment_energy():
+    sc = plane_scenario(gradient=(0.05, 0.0), soil="gravel")
+    waypoints = np.array([[-4.0, 0.0], [0.0, 0.0], [0.0, 3.0]])
+    r = route_terms(sc, waypoints)
+    crr = float(sc.terrain.rolling_resistance[0, 0])
+    model = EnergyModel()
+    expected = model.segment_energy(4.0, 4 * 0.05, crr) + model.segment_energy(3.0, 0.0, crr)
+    assert sum(r[k] for k in TERMS) == pytest.approx(expected, rel=1e-6)
+    assert r["acceleration"] == r["turning"] == 0.0
+
+
+def test_episode_gap_reads_an_episode_record():
+    sc = plane_scenario()
+    record = dict(positions=[[-4.0, 0.0], [-3.9, 0.0], [-3.8, 0.0]], oracle_waypoints=[[-4.0, 0.0], [-3.8, 0.0]],
+                  row=dict(energy_J=20.0, oracle_energy_J=18.0, reached=1.0))
+    gap = episode_gap(sc, record, 0.1)
+    assert gap["reached"] and gap["measured_J"] == 20.0
+    assert gap["driven"]["length_m"] == pytest.approx(0.2) and gap["oracle"]["length_m"] == pytest.approx(0.2)
+
+
+def test_script_reports_a_smoke_runs_episodes(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from quasinav.config.compose import compose_config
+    from quasinav.training.loop import run
+
+    cfg = compose_config("train", ["experiment=smoke", "logger=none", "algo=pursuit", "algo.route=oracle",
+                                   "eval.max_steps=600", "eval.episodes=1"])
+    run(cfg, tmp_path / "run")
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(root / "scripts" / "driving_gap.py"), "--run", str(tmp_path / "run"),
+                          "--out", str(tmp_path / "gap.md")], capture_output=True, text=True, cwd=root)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1].startswith("driven_over_oracle_energy: ")
+    assert "| turning |" in (tmp_path / "gap.md").read_text()
