@@ -22,7 +22,6 @@ from omegaconf import OmegaConf
 from quasinav.analysis.driving_gap import TERMS, episode_gap
 from quasinav.analysis.reports import machine_description, write_report
 from quasinav.costs import EnergyModel
-from quasinav.envs import EnvSettings
 from quasinav.terrain import make_scenario
 
 
@@ -35,7 +34,7 @@ def main(argv=None) -> None:
     files = sorted((args.run / "episodes").glob("*.json"), key=lambda p: int(p.stem))
     if not files:
         raise SystemExit(f"no episodes/<k>.json below {args.run}: evaluate the run first")
-    dt = EnvSettings().control_dt
+    dt = 1.0 / cfg.env.control_hz
     gaps = []
     for path in files:
         record = json.loads(path.read_text())

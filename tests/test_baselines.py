@@ -44,11 +44,14 @@ def test_class_cost_route_equals_a_direct_dijkstra_on_the_class_cost_map():
     np.testing.assert_allclose(guide.cost_to_go[0].numpy()[reached], expected[reached] * scale, rtol=1e-4, atol=1e-4)
 
 
-def test_class_cost_prices_mud_above_asphalt_so_the_route_cost_differs_from_length():
+def test_class_cost_prices_each_edge_by_its_soils_per_metre():
     sc = make_scenario("undulating", seed=3, size=24)
-    length = RouteGuidance([sc], mode="distance")
-    classes = RouteGuidance([sc], mode="class_cost")
-    assert not np.allclose(length.edge_weights(0), classes.edge_weights(0))
+    g = RouteGuidance([sc], mode="class_cost").graphs[0]
+    per_metre = g.class_cost / g.lengths
+    soil = class_cost_per_metre(sc.terrain.sample(sc.terrain.classes, g.xy[:, 0], g.xy[:, 1]).astype(int))
+    np.testing.assert_allclose(per_metre, (soil[g.src] + soil[g.dst]) / 2)
+    assert soil.min() < soil.max()  # the map has more than one navigability level, so the prices differ
+    assert set(np.unique(soil)) <= {1.0, 2.0, 4.0}
 
 
 @pytest.mark.parametrize("route", ["class_cost", "oracle", "distance", "none"])
@@ -68,6 +71,21 @@ def test_pursuit_followers_act_exactly_as_pure_pursuit_and_never_learn(route):
     prior = PursuitPrior(torch.nn.Identity(), low, high).prior(steer)
     unit = (2 * (prior - low) / (high - low) - 1).clamp(-0.95, 0.95)  # the actor's clamp of the prior
     np.testing.assert_allclose(td["action"].detach(), (low + (high - low) * (unit + 1) / 2).detach(), atol=1e-5)
+    env.close()
+
+
+def test_ganav_style_refuses_an_ablation_that_changes_its_planner():
+    with pytest.raises(ValueError, match="algo.route must be class_cost, got 'oracle'"):
+        build(compose_config("train", [*SMOKE, "algo=ganav_style", "ablation=route_oracle"]))
+
+
+def test_fixed_policies_refuse_shaping_and_random_deploys_as_itself():
+    with pytest.raises(ValueError, match="does not learn: algo.shaping must be false"):
+        build(compose_config("train", [*SMOKE, "algo=pursuit", "algo.shaping=true"]))
+    env, learner = build(compose_config("train", [*SMOKE, "algo=random"]))
+    td = learner.deployment_policy()(env.reset())
+    low, high = learner.action_bounds
+    assert ((td["action"] >= low) & (td["action"] <= high)).all()
     env.close()
 
 

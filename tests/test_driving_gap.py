@@ -89,3 +89,27 @@ def test_script_reports_a_smoke_runs_episodes(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1].startswith("driven_over_oracle_energy: ")
     assert "| turning |" in (tmp_path / "gap.md").read_text()
+
+
+def test_driving_along_the_grain_is_priced_with_the_direction_factor():
+    from quasinav.terrain import make_scenario
+
+    sc = make_scenario("directional", seed=0)
+    x0, x1 = sc.terrain.extent[0] + 2, sc.terrain.extent[1] - 2
+    xy = np.column_stack([np.linspace(x0, x1, 201), np.full(201, 1.0)])
+    dt = 0.1
+    mid = (xy[:-1] + xy[1:]) / 2
+    crr = sc.effective_crr(mid[:, 0], mid[:, 1], np.zeros(len(mid)))  # heading east
+    assert not np.allclose(crr, sc.terrain.sample(sc.terrain.rolling_resistance, mid[:, 0], mid[:, 1]))
+    z = sc.terrain.height_at(xy[:, 0], xy[:, 1])
+    dx, dz = np.diff(xy[:, 0]), np.diff(z)
+    pitch, v = np.arctan2(dz, dx), np.hypot(dx, dz) / dt
+    by_hand = np.sum(np.maximum(ROBOT.mass * C.g * (crr * np.cos(pitch) + np.sin(pitch)) * v, 0) / C.eta) * dt
+    assert driven_terms(sc, xy, dt)["terrain"] == pytest.approx(by_hand, rel=1e-9)
+
+
+def test_a_switch_to_reversing_is_not_a_turn():
+    sc = plane_scenario()
+    x = np.concatenate([np.linspace(-2, 0, 21), np.linspace(0, -2, 21)[1:]])
+    t = driven_terms(sc, np.column_stack([x, np.zeros_like(x)]), 0.1)
+    assert t["turning"] == pytest.approx(0.0, abs=1e-9)

@@ -68,7 +68,7 @@ class AttentionEncoder(nn.Module):
         self.grid, self.out_dim = grid, c2 * grid * grid
 
     def attend(self, patch: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """``(features (B, out_dim), channel weights (B, C), spatial weights (B, 1, P, P))`` of ``patch`` (B, P, P)."""
+        """``(features (B, out_dim), channel weights (B, C), spatial weights (B, 1, P/2, P/2): after the stride-2 conv)`` of ``patch`` (B, P, P)."""
         x = self.conv1(patch.unsqueeze(1))
         channel = self.channel_attention(x)
         x = x * channel[..., None, None]

@@ -3,7 +3,9 @@
 Built from the ``algo``, ``tightening`` and ``quasimetric`` config nodes; each part reads only its own node:
 
 * the actor update of ``algo.name`` (:mod:`quasinav.agent.algorithms`: CPO for ``quasinav``/``cpo``,
-  PPO-Lagrangian, PPO), owning its loss, step or optimiser and constraint machinery;
+  PPO-Lagrangian, PPO, and the baselines: QRL, TERP-style DDPG, HTRON-style REINFORCE, and the fixed policies
+  -- planners followed by pure pursuit, the random floor), owning its loss, step or optimiser and constraint
+  machinery, and declaring its actor, reward and what the learner runs for it (``ActorUpdate``'s hooks);
 * :class:`~quasinav.agent.critic_update.CriticUpdate` for the reward (and, if constrained, cost) critic;
 * :class:`~quasinav.agent.quasimetric_update.QuasimetricUpdate` for the online quasimetric d(s, g).
 
@@ -27,7 +29,7 @@ from tensordict.nn import TensorDictSequential
 from quasinav.agent.algorithms import ALGORITHMS, make_actor_update
 from quasinav.agent.collect import collect_episodes
 from quasinav.agent.critic_update import CriticUpdate
-from quasinav.agent.modules import Chain, Concat, DeterministicAction
+from quasinav.agent.modules import Chain, Concat
 from quasinav.agent.networks import QuasimetricFeatures, QuasimetricModel, make_critic
 from quasinav.agent.quasimetric_update import QuasimetricUpdate
 from quasinav.envs.sensing import PATCH_KEYS
@@ -124,7 +126,7 @@ class Learner:
         on the robot, and what ``scripts/bench_train.py`` times. ``guidance`` defaults to the training one."""
         guidance = guidance if guidance is not None else self.guidance
         return Chain(*([guidance] if guidance else []), *self.prepare,
-                     DeterministicAction(self.actor, *self.action_bounds))
+                     self.actor_update.deployment_actor(self.actor, *self.action_bounds))
 
     def begin_episodes(self, env) -> None:
         """Plan the routes of ``env``'s freshly reset episodes (a no-op without ``algo.route``)."""

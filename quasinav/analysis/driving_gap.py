@@ -10,8 +10,11 @@ positions at every control step and the oracle's waypoints; on the episode's map
 * the **oracle** energy is the route's, segment by segment at the nominal speed, as the planner prices it:
   base x time, speed losses and terrain; a planned route has no acceleration or turning term.
 
-The driven sum is an estimate from 10 Hz positions (the env integrates the same model on the commanded
-motion), so it is reported beside the episode's own energy.
+Both use :meth:`~quasinav.costs.EnergyModel.power_terms` with the soil, friction and grain factor at each
+move's midpoint for its heading (:meth:`~quasinav.terrain.Scenario.effective_crr`), as the env does. The driven
+sum is an estimate from 10 Hz positions (the env integrates the same model on the commanded motion), so it is
+reported beside the episode's own energy. The oracle's own ``oracle_energy_J`` integrates each edge in
+sub-steps, so the route's sum here is close to it, not equal.
 
 Example:
     >>> import numpy as np
@@ -34,57 +37,60 @@ __all__ = ["TERMS", "driven_terms", "route_terms", "episode_gap"]
 TERMS = ("base", "acceleration", "speed_losses", "terrain", "turning")
 
 
-def _ground(scenario, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _priced(model: EnergyModel, scenario, start: np.ndarray, end: np.ndarray, duration: np.ndarray,
+            accel: np.ndarray, omega: np.ndarray) -> dict[str, float]:
+    """The energy (J) of each power term over moves ``start -> end`` (n, 2), each at constant power for
+    ``duration`` (n,): at its realised speed and pitch, with the soil, friction and grain factor at its
+    midpoint for its heading, as the env prices a step."""
     t = scenario.terrain
-    z = t.height_at(xy[:, 0], xy[:, 1])
-    return z, t.sample(t.rolling_resistance, xy[:, 0], xy[:, 1]), t.sample(t.friction, xy[:, 0], xy[:, 1])
+    z0, z1 = t.height_at(start[:, 0], start[:, 1]), t.height_at(end[:, 0], end[:, 1])
+    d = end - start
+    horizontal = np.linalg.norm(d, axis=1)
+    length = np.hypot(horizontal, z1 - z0)
+    mid = (start + end) / 2
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    crr = scenario.effective_crr(mid[:, 0], mid[:, 1], heading)
+    mu = t.sample(t.friction, mid[:, 0], mid[:, 1])
+    terms = model.power_terms(speed=length / duration, accel=accel, omega=omega,
+                              pitch=np.arctan2(z1 - z0, np.maximum(horizontal, 1e-9)), crr=crr, mu=mu)
+    return {k: float(np.sum(np.broadcast_to(terms[k], duration.shape) * duration)) for k in TERMS}
 
 
 def driven_terms(scenario, xy: np.ndarray, dt: float, model: EnergyModel | None = None) -> dict[str, float]:
     """The energy model's terms (J) integrated along driven positions ``xy`` (T + 1, 2), one step per ``dt`` s,
-    plus ``time_s``, ``length_m`` and ``stopped_s`` (time below 0.05 m/s)."""
+    plus ``time_s``, ``length_m`` and ``stopped_s`` (time below 0.05 m/s).
+
+    The turn rate is the change of the direction of motion between moving steps, taken modulo pi (a switch to
+    reversing is not a turn); a turn on the spot moves nothing and is not seen, so turning is a lower bound.
+    """
     model = model or EnergyModel()
-    c, robot = model.config, model.robot
     xy = np.asarray(xy, np.float64)
-    z, crr, mu = _ground(scenario, xy)
-    step = np.diff(np.column_stack([xy, z]), axis=0)
-    horizontal = np.linalg.norm(step[:, :2], axis=1)
-    length = np.linalg.norm(step, axis=1)
+    start, end = xy[:-1], xy[1:]
+    z = scenario.terrain.height_at(xy[:, 0], xy[:, 1])
+    length = np.linalg.norm(np.column_stack([end - start, np.diff(z)]), axis=1)
     speed = length / dt
     accel = np.diff(np.concatenate([[0.0], speed])) / dt
-    heading = np.unwrap(np.arctan2(step[:, 1], step[:, 0]))
-    moving = horizontal > 1e-3  # heading is undefined while standing
+    d = end - start
+    moving = np.linalg.norm(d, axis=1) > 1e-3  # the direction of motion is undefined while standing
+    turn = np.angle(np.exp(2j * np.diff(np.arctan2(d[:, 1], d[:, 0])))) / 2  # wrapped to (-pi/2, pi/2]
     omega = np.zeros_like(speed)
-    turn = np.diff(heading) / dt
-    omega[1:] = np.where(moving[1:] & moving[:-1], turn, 0.0)
-    pitch = np.arctan2(step[:, 2], np.maximum(horizontal, 1e-9))
-    crr, mu = crr[:-1], mu[:-1]  # the soil the step starts on
-    m = robot.mass
-    return dict(
-        base=float(c.p_base * dt * len(speed)),
-        acceleration=float(np.sum(np.maximum(m * accel * speed, 0.0) / c.eta) * dt),
-        speed_losses=float(np.sum(c.k_v * speed**2) * dt),
-        terrain=float(np.sum(np.maximum(m * c.g * (crr * np.cos(pitch) + np.sin(pitch)) * speed, 0.0) / c.eta) * dt),
-        turning=float(np.sum(mu * m * c.g * (robot.wheelbase / 2) * np.abs(omega) / c.eta) * dt),
-        time_s=float(dt * len(speed)), length_m=float(length.sum()), stopped_s=float(dt * np.sum(speed < 0.05)),
-    )
+    omega[1:] = np.where(moving[1:] & moving[:-1], turn / dt, 0.0)
+    terms = _priced(model, scenario, start, end, np.full(len(speed), dt), accel, omega)
+    return dict(terms, time_s=float(dt * len(speed)), length_m=float(length.sum()),
+                stopped_s=float(dt * np.sum(speed < 0.05)))
 
 
 def route_terms(scenario, waypoints: np.ndarray, model: EnergyModel | None = None) -> dict[str, float]:
     """The same terms (J) of the planned route through ``waypoints`` at the nominal speed (no acceleration or
     turning: the planner prices neither), plus ``time_s`` and ``length_m``."""
     model = model or EnergyModel()
-    c, m = model.config, model.robot.mass
     xy = np.asarray(waypoints, np.float64)
-    z, crr, _ = _ground(scenario, xy)
-    horizontal = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    dz = np.diff(z)
-    length = np.hypot(horizontal, dz)
-    time = length / c.nominal_speed
-    return dict(base=float(c.p_base * time.sum()), acceleration=0.0,
-                speed_losses=float(c.k_v * c.nominal_speed**2 * time.sum()),
-                terrain=float(np.sum(np.maximum(m * c.g * (crr[:-1] * horizontal + dz), 0.0)) / c.eta), turning=0.0,
-                time_s=float(time.sum()), length_m=float(length.sum()))
+    z = scenario.terrain.height_at(xy[:, 0], xy[:, 1])
+    length = np.linalg.norm(np.column_stack([np.diff(xy, axis=0), np.diff(z)]), axis=1)
+    duration = length / model.config.nominal_speed
+    zeros = np.zeros_like(length)
+    terms = _priced(model, scenario, xy[:-1], xy[1:], duration, zeros, zeros)
+    return dict(terms, time_s=float(duration.sum()), length_m=float(length.sum()))
 
 
 def episode_gap(scenario, record: dict, dt: float) -> dict:

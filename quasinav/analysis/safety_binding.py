@@ -40,12 +40,15 @@ _SOURCES = {"train_violation_rate": "safety/violation_rate", "margin": "safety/m
 
 def binding_rows(run_dirs) -> list[dict]:
     """The :data:`COLUMNS` rows of every CPO-family run in ``run_dirs`` (runs without ``cpo/case`` are skipped)."""
-    rows = []
+    rows, seen = [], {}
     for run_dir in map(Path, run_dirs):
         series = read_metrics(run_dir / "metrics.csv")
         if "cpo/case" not in series:
             continue
         cfg = OmegaConf.load(run_dir / "config.yaml")
+        key = (cfg.scenario.name, cfg.tightening.kind, cfg.ablation, int(cfg.seed))
+        if seen.setdefault(key, run_dir) != run_dir:
+            raise ValueError(f"{seen[key]} and {run_dir} are both {key}: keep one of them")
         by_step = {key: dict(series[source]) for key, source in _SOURCES.items()}
         iterations = dict(series["train/iteration"])
         for step, iteration in sorted(iterations.items()):
@@ -74,8 +77,7 @@ def plot_binding(rows, path) -> Path:
     panels: dict[str, dict] = defaultdict(dict)
     grouped = defaultdict(lambda: defaultdict(list))
     for r in rows:
-        label = r["tightening"] if r["ablation"] == "full" else f"{r['tightening']} ({r['ablation']})"
-        grouped[(r["scenario"], label)][r["iteration"]].append((r["train_violation_rate"], r["limit"]))
+        grouped[(r["scenario"], _label(r["tightening"], r["ablation"]))][r["iteration"]].append((r["train_violation_rate"], r["limit"]))
     for (scenario, tightening), by_iteration in sorted(grouped.items()):
         its = sorted(by_iteration)
         rate = np.array([np.mean([v for v, _ in by_iteration[i]]) for i in its])
@@ -110,7 +112,10 @@ def paired_against(runs, baseline: str = "none") -> list[dict]:
     for r in runs:
         c = r["config"]
         if c["ablation"] == "full":
-            by_key[(c["scenario.name"], c["tightening.kind"], c["seed"])] = r["metrics"]
+            key = (c["scenario.name"], c["tightening.kind"], c["seed"])
+            if key in by_key:
+                raise ValueError(f"two evaluated runs of {key}: keep one of them")
+            by_key[key] = r["metrics"]
     out = []
     for scenario, tightening in sorted({(s, t) for s, t, _ in by_key if t != baseline}):
         seeds = sorted(seed for s, t, seed in by_key if (s, t) == (scenario, tightening)

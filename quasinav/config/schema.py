@@ -173,7 +173,8 @@ class QuasimetricConfig:
 
 @dataclass
 class AlgoConfig:
-    """The learner: CPO-family (quasinav, cpo), first-order (ppo_lag, ppo) or off-policy (terp_style), and the
+    """The algorithm (quasinav.agent.algorithms): CPO-family (quasinav, cpo), first-order (ppo_lag, ppo, qrl),
+    Monte-Carlo (htron_style), off-policy (terp_style) or fixed (ganav_style, pursuit, random); and the
     quasimetric uses."""
 
     name: AlgoName = AlgoName.quasinav
@@ -209,7 +210,7 @@ class AlgoConfig:
     reinforce_max_grad_norm: float = 1.0  # each step's gradient-norm clip
     # off-policy learners (terp_style: DDPG on a replay buffer to which every iteration's episodes are appended)
     replay_size: int = 50_000  # transitions kept; all of them go into each checkpoint (bit-exact resume)
-    utd_ratio: float = 0.25  # gradient steps per new transition, each on minibatch_size replayed transitions
+    utd_ratio: float = 0.02  # gradient steps per new transition, each on minibatch_size replayed transitions
     target_tau: float = 0.005  # Polyak rate of the target actor and critic
     exploration_std: float = 0.3  # fixed pre-tanh std of the Tanh-Normal's exploration noise (DDPG's action noise)
     # terp_style's reward (quasinav.agent.algorithms.terp_style.terp_reward): TERP's relative weights times this

@@ -34,7 +34,14 @@ class EnergyModel:
     validate: bool = True
 
     def power(self, speed, accel, omega, pitch, crr, mu):
-        """Instantaneous electrical power in W (>= P_base)."""
+        """Instantaneous electrical power in W (>= P_base): the sum of :meth:`power_terms`."""
+        terms = self.power_terms(speed, accel, omega, pitch, crr, mu)
+        return terms["base"] + (terms["acceleration"] + terms["speed_losses"]) + terms["terrain"] + terms["turning"]
+
+    def power_terms(self, speed, accel, omega, pitch, crr, mu) -> dict:
+        """The power's terms in W: ``base`` (P_base), ``acceleration`` and ``speed_losses`` (P_motion), ``terrain``
+        (rolling resistance and climbing) and ``turning`` (skid-steer scrub), the latter two P_terrain; ``base``
+        is the constant P_base."""
         if self.validate:
             check_nonnegative("speed", speed)
             check_nonnegative("crr", crr)
@@ -44,10 +51,10 @@ class EnergyModel:
             check_finite("pitch", pitch)
         c, m = self.config, self.robot.mass
         ns = xp(pitch)
-        p_motion = relu(m * accel * speed) / c.eta + c.k_v * speed**2
-        p_traction = relu(m * c.g * (crr * ns.cos(pitch) + ns.sin(pitch)) * speed) / c.eta
-        p_turning = mu * m * c.g * (self.robot.wheelbase / 2) * abs(omega) / c.eta
-        return c.p_base + p_motion + p_traction + p_turning
+        return dict(base=c.p_base, acceleration=relu(m * accel * speed) / c.eta,
+                    speed_losses=c.k_v * speed**2,
+                    terrain=relu(m * c.g * (crr * ns.cos(pitch) + ns.sin(pitch)) * speed) / c.eta,
+                    turning=mu * m * c.g * (self.robot.wheelbase / 2) * abs(omega) / c.eta)
 
     def step_energy(self, speed, accel, omega, pitch, crr, mu, dt):
         """Energy in J of one step of duration ``dt`` at constant power."""

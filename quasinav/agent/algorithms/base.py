@@ -30,6 +30,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import LossModule
 
+from quasinav.agent.modules import DeterministicAction
 from quasinav.agent.networks import make_actor
 
 __all__ = ["ActorUpdate", "FixedPolicy", "require_no_tightening"]
@@ -54,6 +55,11 @@ class ActorUpdate(ABC):
         """The policy (a TorchRL ``ProbabilisticActor`` writing ``action`` and ``action_log_prob``) on the
         ``in_dim`` features of ``in_key``, as a residual on pure pursuit towards ``prior_key`` if given."""
         return make_actor(in_key, in_dim, low, high, algo.hidden, prior_key)
+
+    @classmethod
+    def deployment_actor(cls, actor, low: torch.Tensor, high: torch.Tensor):
+        """The actor as it acts on the robot: the Tanh-Normal's deterministic action without the distribution."""
+        return DeterministicAction(actor, low, high)
 
     def write_reward(self, batch: TensorDictBase) -> None:
         """Write this algorithm's reward to ``("next", "shaped_reward")`` (only if :attr:`own_reward`)."""
@@ -101,6 +107,8 @@ class FixedPolicy(ActorUpdate):
     @classmethod
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> FixedPolicy:
         require_no_tightening(algo.name, tightening)
+        if algo.shaping:
+            raise ValueError(f"algo.name={algo.name} does not learn: algo.shaping must be false")
         return cls(None)
 
     def estimate_advantages(self, batch: TensorDictBase) -> None:

@@ -1,8 +1,9 @@
 """Fixed planner + pure-pursuit controllers: the GANav-inspired baseline and the reference rows. Nothing learns.
 
 The actor is the shared residual actor of :func:`~quasinav.agent.networks.make_actor` with its residual set to
-zero, so its deterministic action is exactly the pure-pursuit command towards the steering point
-(:class:`~quasinav.agent.networks.PursuitPrior`): the route's look-ahead point with ``algo.route`` set, the
+zero, so its deterministic action is the pure-pursuit command towards the steering point
+(:class:`~quasinav.agent.networks.PursuitPrior`; the prior, as every learner's, is clamped to 95% of the action
+range, so the turn rate saturates at 0.95 of its bound): the route's look-ahead point with ``algo.route`` set, the
 goal itself without one. Which planner drives it is ``algo.route``:
 
 =================================  ===============  =====================================================
@@ -30,10 +31,14 @@ __all__ = ["PursuitFollower"]
 
 @register_algorithm("ganav_style", "pursuit")
 class PursuitFollower(FixedPolicy):
-    """Pure pursuit along ``algo.route``: the residual actor with a zero residual, never updated."""
+    """Pure pursuit along ``algo.route``: the residual actor with a zero residual, never updated.
+    ``ganav_style`` plans on the class-cost map only (an ablation that changes ``algo.route`` is refused)."""
 
     @classmethod
     def make_actor(cls, in_key, in_dim, low, high, algo, prior_key):
+        if algo.name == "ganav_style" and algo.route != "class_cost":
+            raise ValueError(f"algo.name=ganav_style plans on the class-cost map: algo.route must be class_cost, "
+                             f"got {algo.route!r} (an ablation or override changed it)")
         if prior_key is None:
             raise ValueError(f"algo.name={algo.name} follows its route by pure pursuit: algo.pursuit_prior must "
                              f"be true")

@@ -1,6 +1,8 @@
 """The uniformly random policy: (v, omega) drawn uniformly within the action bounds at every step, whatever it
 observes. The floor every learner must beat (``algo=random``); nothing learns, and ``quasinav-train`` goes
-straight to the held-out evaluation, on the same episodes as every other method.
+straight to the held-out evaluation, on the same episodes as every other method. Its draws come from torch's
+generator, which the evaluation seeds per episode from ``eval.seed``: every training seed gives the same
+held-out episodes, so it is one policy, run with one seed.
 """
 
 from __future__ import annotations
@@ -45,3 +47,7 @@ class RandomPolicyUpdate(FixedPolicy):
     @classmethod
     def make_actor(cls, in_key, in_dim, low, high, algo, prior_key):
         return UniformActor(in_key, low, high)
+
+    @classmethod
+    def deployment_actor(cls, actor, low, high):
+        return actor  # random whatever the exploration type

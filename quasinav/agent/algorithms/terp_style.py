@@ -50,7 +50,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
 from quasinav.agent.algorithms import register_algorithm
-from quasinav.agent.algorithms.base import ActorUpdate
+from quasinav.agent.algorithms.base import ActorUpdate, require_no_tightening
 from quasinav.agent.attention import AttentionEncoder
 from quasinav.agent.modules import LeanModule
 from quasinav.costs import Failure
@@ -179,9 +179,7 @@ class TERPStyleUpdate(ActorUpdate):
 
     @classmethod
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> TERPStyleUpdate:
-        if tightening.kind != "none":
-            raise ValueError(f"algo.name={algo.name} has no constraint to tighten: tightening.kind must be none, "
-                             f"got {tightening.kind!r}")
+        require_no_tightening(algo.name, tightening)
         if algo.route != "none":
             raise ValueError(f"algo.name={algo.name} drives to the goal itself (TERP's planner is out of scope): "
                              f"algo.route must be none, got {algo.route!r}")
