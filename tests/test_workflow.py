@@ -56,6 +56,14 @@ def test_sweep_of_two_tightening_variants_reevaluation_and_aggregate(tmp_path, r
     assert len([p for p in jsons if p.name == "eval.json"]) == 5  # four runs' and the re-evaluation's
     for path in jsons:
         _strict_json(path.read_text())
+    # archived (no checkpoints), the record tabulates the same
+    archive = tmp_path / "archive"
+    run_cli(["quasinav.cli.aggregate", "--in", str(sweep), "--archive", str(archive), "--out",
+             str(tmp_path / "from_archive"), "--command", "x"], tmp_path)
+    assert len(list(archive.glob("*/config.yaml"))) == 4 and not list(archive.rglob("*.pt"))
+    assert len(list(archive.rglob("eval.json"))) == 5
+    again = (tmp_path / "from_archive" / "table_ablations.md").read_text()
+    assert [line for line in again.splitlines() if line.startswith("| quasinav")] == rows
 
 
 @pytest.mark.slow

@@ -19,6 +19,7 @@ import csv
 import logging
 import os
 import platform
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ from quasinav.evaluation.figures import bars_figure, learning_curves_figure, sav
 from quasinav.evaluation.records import dumps, read_json
 from quasinav.training.run_logger import read_metrics
 
-__all__ = ["find_runs", "evaluations", "load_runs", "group_runs", "write_tables", "plot_learning_curves",
+__all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "group_runs", "write_tables", "plot_learning_curves",
            "plot_ablation_bars"]
 
 log = logging.getLogger(__name__)
@@ -53,8 +54,30 @@ UNSET = "unset"  # a key one run's config.yaml lacks (written before the key exi
 
 
 def find_runs(root) -> list[Path]:
-    """The training run directories below ``root`` (``root`` itself included), sorted."""
-    return sorted(p.parent for p in Path(root).rglob("config.yaml") if (p.parent / "checkpoints").is_dir())
+    """The training run directories below ``root`` (``root`` itself included), sorted: those with a
+    ``config.yaml`` and a ``checkpoints/`` folder or a ``metrics.csv`` (an archived run, without checkpoints:
+    :func:`archive_runs`)."""
+    return sorted(p.parent for p in Path(root).rglob("config.yaml")
+                  if (p.parent / "checkpoints").is_dir() or (p.parent / "metrics.csv").is_file())
+
+
+ARCHIVED = ("config.yaml", "metrics.csv", "eval.json", ".hydra/overrides.yaml")
+
+
+def archive_runs(root, out) -> list[Path]:
+    """Copy every run below ``root`` to the same relative place below ``out``, keeping only what the tables are
+    made from (:data:`ARCHIVED` and each re-evaluation's ``eval/<time>/eval.json``; no checkpoints, episodes or
+    figures), so a sweep's record can be committed and its tables regenerated from it."""
+    root, out = Path(root), Path(out)
+    copied = []
+    for run_dir in find_runs(root):
+        target = out / run_dir.relative_to(root)
+        for name in [*ARCHIVED, *(str(p.relative_to(run_dir)) for p in run_dir.glob("eval/*/eval.json"))]:
+            if (run_dir / name).is_file():
+                (target / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(run_dir / name, target / name)
+        copied.append(target)
+    return copied
 
 
 def evaluations(run_dir) -> dict[str, Path]:

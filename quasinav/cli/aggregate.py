@@ -7,13 +7,18 @@ keys aside) and named by the settings that tell them apart; each run counts once
 
     quasinav-aggregate --in outputs/sweeps/tightening/20261212-101500 --out results/tightening
     quasinav-aggregate --in outputs/runs --out results/runs --eval train    # the evaluations made by training
+    quasinav-aggregate --in outputs/sweeps/binding --archive results/runs/binding --out results/binding
+
+--archive first copies each run's record (config, metrics, evaluations; no checkpoints) below the given folder,
+to be committed, and tabulates that copy: the tables then regenerate from the repository alone.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from quasinav.analysis.aggregate import load_runs, plot_ablation_bars, plot_learning_curves, write_tables
+from quasinav.analysis.aggregate import (archive_runs, load_runs, plot_ablation_bars, plot_learning_curves,
+                                         write_tables)
 from quasinav.cli.arguments import parser_for
 
 
@@ -23,10 +28,15 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, required=True, help="the results folder to write")
     parser.add_argument("--eval", dest="evaluation", default="latest",
                         help="which evaluation of each run: latest, train (its own) or a re-evaluation's time stamp")
+    parser.add_argument("--archive", type=Path, default=None,
+                        help="copy the runs' records (no checkpoints) below this folder and tabulate the copy")
     parser.add_argument("--command", default=None, help="the sweep command to record in the tables "
                         "(default: this quasinav-aggregate command)")
     args = parser.parse_args(argv)
     command = args.command or f"quasinav-aggregate --in {args.inputs} --out {args.out} --eval {args.evaluation}"
+    if args.archive is not None:
+        print(f"archived {len(archive_runs(args.inputs, args.archive))} runs below {args.archive}")
+        args.inputs = args.archive
     try:
         runs = load_runs(args.inputs, args.evaluation)
         paths = write_tables(runs, args.out, command)
