@@ -13,9 +13,10 @@ from quasinav.config.compose import compose_config
 from quasinav.training.loop import run
 
 
-@pytest.mark.parametrize("case, active", [(-1, True), (0, True), (1, True), (2, True), (3, False), (4, False)])
-def test_active_means_the_constraint_shaped_the_step(case, active):
-    assert constraint_active(case) is active
+@pytest.mark.parametrize("case, nu, active", [(-1, 0.0, True), (0, 0.3, True), (1, 0.2, True), (2, 0.5, True),
+                                              (1, 0.0, False), (2, 0.0, False), (3, 0.0, False), (4, 0.0, False)])
+def test_active_means_the_constraint_shaped_the_step(case, nu, active):
+    assert constraint_active(case, nu) is active
 
 
 def test_rows_of_a_smoke_run_match_its_metrics(tmp_path):
@@ -26,7 +27,7 @@ def test_rows_of_a_smoke_run_match_its_metrics(tmp_path):
     assert {r["tightening"] for r in rows} == {"ucb"} and {r["scenario"] for r in rows} == {"hill"}
     for r in rows:  # the limit is the cost limit less the margin, the active flag follows the case
         assert r["limit"] == pytest.approx(cfg.algo.cost_limit - r["margin"])
-        assert r["constraint_active"] == int(r["cpo_case"] not in (3, 4))
+        assert r["constraint_active"] == int(r["cpo_case"] in (0, -1) or r["nu"] > 0)
     logged = [v for _, v in read_metrics(tmp_path / "run" / "metrics.csv")["safety/constraint_active"]]
     assert logged == [float(r["constraint_active"]) for r in rows]
     path = write_binding(rows, tmp_path / "out" / "binding.csv")
@@ -63,8 +64,10 @@ def test_paired_differences_pair_each_tightener_with_none_on_the_same_seed():
                                  energy_per_progress_m=None))
     runs = [run_record("none", 0, 0.10, 0.5), run_record("none", 1, 0.20, 0.0), run_record("pi", 0, 0.05, 0.5),
             run_record("pi", 1, 0.10, 1.0), run_record("pi", 2, 0.0, 1.0),  # seed 2 has no partner: left out
-            run_record("none", 0, 0.0, 1.0, ablation="safe_margin")]  # another ablation: not a partner
-    (row,) = paired_against(runs)
+            run_record("none", 0, 0.0, 1.0, ablation="safe_margin"),  # another ablation: not a partner of pi
+            run_record("pi", 0, 0.5, 1.0, ablation="safe_margin")]
+    row, margin = paired_against(runs)
+    assert margin["tightening"] == "pi (safe_margin)" and margin["violation_rate"] == pytest.approx([50.0])
     assert row["tightening"] == "pi" and row["seeds"] == 2
     assert row["violation_rate"] == pytest.approx([-5.0, -10.0]) and row["success_rate"] == pytest.approx([0.0, 100.0])
     assert all(v != v for v in row["energy_per_progress_m"])  # undefined stays undefined (NaN), never 0

@@ -2,9 +2,9 @@
 
 From each training run's ``metrics.csv``: the training violation statistic the tightener reads
 (``safety/violation_rate``), its margin m_k, the effective limit d_k = delta_v - m_k, the gap c and CPO's step
-(case, accepted, KL). The constraint is *active* in an iteration when it shaped the step: CPO's dual took a case
-other than 3 or 4 (3, 4: the whole trust region is feasible, so CPO took the plain TRPO step; 0: recovery;
-1, 2: the constraint cuts the trust region; -1: violated with no cost gradient).
+(case, multiplier nu, accepted, KL). The constraint is *active* in an iteration when it shaped the step: a
+recovery (case 0) or skipped (-1) step, or a positive nu (:func:`quasinav.safe.constraint_active`; in cases 1
+and 2 with nu = 0 the constraint cuts the trust region but the TRPO step already satisfies it).
 
 The training loop logs the same flag every iteration as ``safety/constraint_active``
 (:func:`quasinav.safe.constraint_active`).
@@ -33,9 +33,9 @@ PAIRED_METRICS = (("violation_rate", "held-out violations (% of steps)", 100.0),
                   ("energy_per_progress_m", "energy (J per m of progress)", 1.0))
 
 COLUMNS = ["scenario", "tightening", "ablation", "seed", "iteration", "train_violation_rate", "margin", "limit",
-           "constraint_active", "cpo_case", "gap", "accepted", "kl", "frames"]
+           "constraint_active", "cpo_case", "nu", "gap", "accepted", "kl", "frames"]
 _SOURCES = {"train_violation_rate": "safety/violation_rate", "margin": "safety/margin", "limit": "safety/limit",
-            "cpo_case": "cpo/case", "gap": "safety/gap", "accepted": "cpo/accepted", "kl": "cpo/kl"}
+            "cpo_case": "cpo/case", "nu": "cpo/nu", "gap": "safety/gap", "accepted": "cpo/accepted", "kl": "cpo/kl"}
 
 
 def binding_rows(run_dirs) -> list[dict]:
@@ -55,7 +55,7 @@ def binding_rows(run_dirs) -> list[dict]:
             row = dict(scenario=cfg.scenario.name, tightening=cfg.tightening.kind, ablation=cfg.ablation,
                        seed=int(cfg.seed),
                        iteration=int(iteration), frames=step, **{k: v[step] for k, v in by_step.items()})
-            row["constraint_active"] = int(constraint_active(row["cpo_case"]))
+            row["constraint_active"] = int(constraint_active(row["cpo_case"], row["nu"]))
             rows.append(row)
     return rows
 
@@ -105,26 +105,24 @@ def binding_summary(rows, after: int = 5) -> list[dict]:
 
 
 def paired_against(runs, baseline: str = "none") -> list[dict]:
-    """Held-out differences ``tightener - baseline`` per scenario, paired by seed (the same held-out episodes),
-    for each of :data:`PAIRED_METRICS`; ``runs`` as :func:`~quasinav.analysis.aggregate.load_runs` gives them
-    (``ablation=full`` runs only)."""
+    """Held-out differences ``tightener - baseline`` per scenario and ablation, paired by seed (the same held-out
+    episodes) within the same ablation, for each of :data:`PAIRED_METRICS`; ``runs`` as
+    :func:`~quasinav.analysis.aggregate.load_runs` gives them."""
     by_key = {}
     for r in runs:
         c = r["config"]
-        if c["ablation"] == "full":
-            key = (c["scenario.name"], c["tightening.kind"], c["seed"])
-            if key in by_key:
-                raise ValueError(f"two evaluated runs of {key}: keep one of them")
-            by_key[key] = r["metrics"]
+        key = (c["scenario.name"], c["ablation"], c["tightening.kind"], c["seed"])
+        if key in by_key:
+            raise ValueError(f"two evaluated runs of {key}: keep one of them")
+        by_key[key] = r["metrics"]
     out = []
-    for scenario, tightening in sorted({(s, t) for s, t, _ in by_key if t != baseline}):
-        seeds = sorted(seed for s, t, seed in by_key if (s, t) == (scenario, tightening)
-                       and (scenario, baseline, seed) in by_key)
-        row = dict(scenario=scenario, tightening=tightening, seeds=len(seeds))
+    for scenario, ablation, tightening in sorted({(s, a, t) for s, a, t, _ in by_key if t != baseline}):
+        seeds = sorted(seed for s, a, t, seed in by_key if (s, a, t) == (scenario, ablation, tightening)
+                       and (scenario, ablation, baseline, seed) in by_key)
+        row = dict(scenario=scenario, tightening=_label(tightening, ablation), seeds=len(seeds))
         for metric, _, scale in PAIRED_METRICS:
-            diffs = [scale * (_num(by_key[(scenario, tightening, s)][metric]) - _num(by_key[(scenario, baseline, s)][metric]))
-                     for s in seeds]
-            row[metric] = diffs
+            row[metric] = [scale * (_num(by_key[(scenario, ablation, tightening, s)][metric])
+                                    - _num(by_key[(scenario, ablation, baseline, s)][metric])) for s in seeds]
         out.append(row)
     return out
 
@@ -144,7 +142,8 @@ def write_safety_report(rows, runs, path, command: str, machine: str) -> Path:
     for r in binding_summary(rows):
         lines.append(f"| {r['scenario']} | {r['tightening']} | {r['seeds']} | {100 * r['active_share']:.0f}% | "
                      f"{100 * r['train_violation_rate']:.2f}% | {100 * r['limit']:.2f}% |")
-    lines += ["", "## Held-out differences against `tightening=none` (paired by seed; mean ± 95% t-interval)", "",
+    lines += ["", "## Held-out differences against `tightening=none` of the same ablation (paired by seed; mean ± 95% "
+              "t-interval)", "",
               "| scenario | tightening | " + " | ".join(label for _, label, _ in PAIRED_METRICS) + " |",
               "|---|---|" + "---|" * len(PAIRED_METRICS)]
     for r in paired_against(runs):

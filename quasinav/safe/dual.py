@@ -29,15 +29,16 @@ _LAM_EPS = 1e-12  # floor on lambda candidates (f -> -inf at 0 when A > 0 or q >
 _LAM_MAX = 1e12  # cap on lambda_a when B == 0 (boundary touches the trust region)
 
 
-def constraint_active(case: int) -> bool:
-    """Whether the constraint shaped CPO's step: every case but 3 and 4, where the whole trust region is feasible
-    and CPO takes the plain TRPO step (0: recovery; 1, 2: the constraint cuts the trust region; -1: violated
-    with no cost gradient).
+def constraint_active(case: int, nu: float) -> bool:
+    """Whether the constraint shaped CPO's step: a recovery step (case 0), a skipped step (-1: violated with no
+    cost gradient), or a step whose constraint multiplier ``nu`` is positive. Where the constraint merely cuts
+    the trust region (cases 1, 2) with ``nu = 0``, the plain TRPO step already satisfies it and CPO takes that
+    step, as in cases 3 and 4 (the whole trust region feasible).
 
-    >>> constraint_active(3), constraint_active(1), constraint_active(0)
-    (False, True, True)
+    >>> constraint_active(3, 0.0), constraint_active(2, 0.0), constraint_active(1, 0.4), constraint_active(0, 0.1)
+    (False, False, True, True)
     """
-    return int(case) not in (3, 4)
+    return int(case) in (0, SKIP) or nu > 0
 
 
 @dataclass(frozen=True)

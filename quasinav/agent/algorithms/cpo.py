@@ -53,7 +53,7 @@ class CPOActorUpdate(ActorUpdate):
         tight = self.tightener.update(stats)
         info = self.cpo_step(self.loss, flat, c=tight.gap)
         out = {f"cpo/{k}": float(v) for k, v in info.to_dict().items()}
-        out["safety/constraint_active"] = float(constraint_active(out["cpo/case"]))
+        out["safety/constraint_active"] = float(constraint_active(out["cpo/case"], out["cpo/nu"]))
         out.update({"safety/margin": tight.margin, "safety/limit": tight.limit, "safety/gap": tight.gap,
                     "safety/violation_rate": stats.rate_mean})
         return out
