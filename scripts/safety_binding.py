@@ -2,8 +2,10 @@
 figure per tightener, and the held-out table (violations, episodes with a violation, success, energy; 95% CIs).
 
     quasinav-train -m experiment=binding hydra/launcher=local      # the tightening x seed x scenario grid
-    quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=none,pi
-    python scripts/safety_binding.py --in outputs/sweeps/binding --out results/safety
+    quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=none
+    quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=pi scenario=hill
+    quasinav-aggregate --in outputs/sweeps/binding --archive results/runs/binding --out /tmp/binding
+    python scripts/safety_binding.py --in results/runs/binding --out results/safety
 
 Last line: ``constraint_active_share_pi_after_5: <share of pi iterations > 5 with the constraint active>``
 (``ablation=full`` runs: the planner keeps no margin).

@@ -2,10 +2,12 @@
 # Issue "safety that binds": the tightening x seed grid on hill and directional at the main job's budget, under
 # the defaults, where the constraint can bind: a paper-level limit (algo.cost_limit=0.02 of steps) and a route
 # graph with only the hard limits (algo.route_margin_deg=0), so the policy must learn its own margin from the
-# cost signal. The hand-set planner margin is the control: add ablation=safe_margin and tightening=none,pi.
+# cost signal. The hand-set planner margin is the control (ablation=safe_margin), run as below.
 #   quasinav-train -m experiment=binding hydra/launcher=local
-#   quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=none,pi
-#   python scripts/safety_binding.py --in outputs/sweeps/binding --out results/safety
+#   quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=none
+#   quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=pi scenario=hill
+#   quasinav-aggregate --in outputs/sweeps/binding --archive results/runs/binding --out /tmp/binding
+#   python scripts/safety_binding.py --in results/runs/binding --out results/safety
 experiment: binding
 iterations: 15
 checkpoint_every: 5
