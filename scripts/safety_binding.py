@@ -4,11 +4,12 @@ figure per tightener, and the held-out table (violations, episodes with a violat
     quasinav-train -m experiment=binding hydra/launcher=local      # the tightening x seed x scenario grid
     quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=none
     quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=pi scenario=hill
+    quasinav-train -m experiment=binding hydra/launcher=local scenario=hill tightening=none,pi algo.route_margin_deg=2.5
     quasinav-aggregate --in outputs/sweeps/binding --archive results/runs/binding --out /tmp/binding
     python scripts/safety_binding.py --in results/runs/binding --out results/safety
 
 Last line: ``constraint_active_share_pi_after_5: <share of pi iterations > 5 with the constraint active>``
-(``ablation=full`` runs: the planner keeps no margin).
+(the defaults' runs: the planner keeps no margin).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def main(argv=None) -> None:
         print(f"wrote {path}")
     print(f"wrote {write_safety_report(rows, runs, args.out / 'binding.md', command, machine_description())}")
     late = [r["constraint_active"] for r in rows
-            if r["tightening"] == "pi" and r["ablation"] == "full" and r["iteration"] > 5]
+            if r["tightening"] == "pi" and r["variant"] == "full" and r["iteration"] > 5]
     print(f"constraint_active_share_pi_after_5: {np.mean(late) if late else float('nan'):.3f}")
 
 

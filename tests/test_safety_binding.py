@@ -43,14 +43,14 @@ def test_runs_without_a_cpo_step_are_skipped(tmp_path):
     assert binding_rows([tmp_path / "ppo"]) == []
 
 
-def _row(tightening, seed, iteration, active, rate, ablation="full"):
-    return dict(scenario="hill", tightening=tightening, ablation=ablation, seed=seed, iteration=iteration,
+def _row(tightening, seed, iteration, active, rate, variant="full"):
+    return dict(scenario="hill", tightening=tightening, variant=variant, seed=seed, iteration=iteration,
                 constraint_active=active, train_violation_rate=rate, limit=0.01)
 
 
 def test_binding_summary_counts_only_the_iterations_after_the_fifth():
     rows = [_row("pi", 0, 5, 0, 0.9), _row("pi", 0, 6, 1, 0.04), _row("pi", 1, 7, 0, 0.02),
-            _row("none", 0, 6, 1, 0.1, ablation="safe_margin")]
+            _row("none", 0, 6, 1, 0.1, variant="safe_margin")]
     summary = {r["tightening"]: r for r in binding_summary(rows)}
     assert set(summary) == {"pi", "none (safe_margin)"}
     assert summary["pi"]["active_share"] == 0.5 and summary["pi"]["seeds"] == 2
@@ -59,7 +59,8 @@ def test_binding_summary_counts_only_the_iterations_after_the_fifth():
 
 def test_paired_differences_pair_each_tightener_with_none_on_the_same_seed():
     def run_record(tightening, seed, violation, success, ablation="full"):
-        return dict(config={"scenario.name": "hill", "tightening.kind": tightening, "seed": seed, "ablation": ablation},
+        return dict(config={"scenario.name": "hill", "tightening.kind": tightening, "seed": seed, "ablation": ablation,
+                            "algo.route_margin_deg": 5.0 if ablation == "safe_margin" else 0.0},
                     metrics=dict(violation_rate=violation, violation_episodes=0.5, success_rate=success,
                                  energy_per_progress_m=None))
     runs = [run_record("none", 0, 0.10, 0.5), run_record("none", 1, 0.20, 0.0), run_record("pi", 0, 0.05, 0.5),

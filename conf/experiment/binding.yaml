@@ -6,6 +6,7 @@
 #   quasinav-train -m experiment=binding hydra/launcher=local
 #   quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=none
 #   quasinav-train -m experiment=binding hydra/launcher=local ablation=safe_margin tightening=pi scenario=hill
+#   quasinav-train -m experiment=binding hydra/launcher=local scenario=hill tightening=none,pi algo.route_margin_deg=2.5
 #   quasinav-aggregate --in outputs/sweeps/binding --archive results/runs/binding --out /tmp/binding
 #   python scripts/safety_binding.py --in results/runs/binding --out results/safety
 experiment: binding

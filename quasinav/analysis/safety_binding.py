@@ -32,7 +32,7 @@ PAIRED_METRICS = (("violation_rate", "held-out violations (% of steps)", 100.0),
                   ("success_rate", "success (%)", 100.0),
                   ("energy_per_progress_m", "energy (J per m of progress)", 1.0))
 
-COLUMNS = ["scenario", "tightening", "ablation", "seed", "iteration", "train_violation_rate", "margin", "limit",
+COLUMNS = ["scenario", "tightening", "variant", "seed", "iteration", "train_violation_rate", "margin", "limit",
            "constraint_active", "cpo_case", "nu", "gap", "accepted", "kl", "frames"]
 _SOURCES = {"train_violation_rate": "safety/violation_rate", "margin": "safety/margin", "limit": "safety/limit",
             "cpo_case": "cpo/case", "nu": "cpo/nu", "gap": "safety/gap", "accepted": "cpo/accepted", "kl": "cpo/kl"}
@@ -46,13 +46,14 @@ def binding_rows(run_dirs) -> list[dict]:
         if "cpo/case" not in series:
             continue
         cfg = OmegaConf.load(run_dir / "config.yaml")
-        key = (cfg.scenario.name, cfg.tightening.kind, cfg.ablation, int(cfg.seed))
+        variant = _variant(cfg.ablation, cfg.algo.route_margin_deg)
+        key = (cfg.scenario.name, cfg.tightening.kind, variant, int(cfg.seed))
         if seen.setdefault(key, run_dir) != run_dir:
             raise ValueError(f"{seen[key]} and {run_dir} are both {key}: keep one of them")
         by_step = {key: dict(series[source]) for key, source in _SOURCES.items()}
         iterations = dict(series["train/iteration"])
         for step, iteration in sorted(iterations.items()):
-            row = dict(scenario=cfg.scenario.name, tightening=cfg.tightening.kind, ablation=cfg.ablation,
+            row = dict(scenario=cfg.scenario.name, tightening=cfg.tightening.kind, variant=variant,
                        seed=int(cfg.seed),
                        iteration=int(iteration), frames=step, **{k: v[step] for k, v in by_step.items()})
             row["constraint_active"] = int(constraint_active(row["cpo_case"], row["nu"]))
@@ -72,12 +73,12 @@ def write_binding(rows, path) -> Path:
 
 
 def plot_binding(rows, path) -> Path:
-    """Training violation rate against iteration, mean over seeds, one line per tightener (and ablation, where
+    """Training violation rate against iteration, mean over seeds, one line per tightener (and variant, where
     not ``full``) and one panel per scenario, with each line's mean effective limit dashed."""
     panels: dict[str, dict] = defaultdict(dict)
     grouped = defaultdict(lambda: defaultdict(list))
     for r in rows:
-        grouped[(r["scenario"], _label(r["tightening"], r["ablation"]))][r["iteration"]].append((r["train_violation_rate"], r["limit"]))
+        grouped[(r["scenario"], _label(r["tightening"], r["variant"]))][r["iteration"]].append((r["train_violation_rate"], r["limit"]))
     for (scenario, tightening), by_iteration in sorted(grouped.items()):
         its = sorted(by_iteration)
         rate = np.array([np.mean([v for v, _ in by_iteration[i]]) for i in its])
@@ -86,8 +87,15 @@ def plot_binding(rows, path) -> Path:
     return save_figure(violation_figure(dict(panels)), path)
 
 
-def _label(tightening: str, ablation: str) -> str:
-    return tightening if ablation == "full" else f"{tightening} ({ablation})"
+def _variant(ablation: str, route_margin_deg: float) -> str:
+    """What else than the tightener tells runs apart: the ablation, or the route margin where it was overridden."""
+    if ablation != "full" or route_margin_deg == 0:
+        return ablation
+    return f"route_margin_deg={route_margin_deg:g}"
+
+
+def _label(tightening: str, variant: str) -> str:
+    return tightening if variant == "full" else f"{tightening} ({variant})"
 
 
 def binding_summary(rows, after: int = 5) -> list[dict]:
@@ -96,7 +104,7 @@ def binding_summary(rows, after: int = 5) -> list[dict]:
     groups = defaultdict(list)
     for r in rows:
         if r["iteration"] > after:
-            groups[(r["scenario"], _label(r["tightening"], r["ablation"]))].append(r)
+            groups[(r["scenario"], _label(r["tightening"], r["variant"]))].append(r)
     return [dict(scenario=scenario, tightening=label, seeds=len({r["seed"] for r in rs}),
                  active_share=float(np.mean([r["constraint_active"] for r in rs])),
                  train_violation_rate=float(np.mean([r["train_violation_rate"] for r in rs])),
@@ -105,13 +113,13 @@ def binding_summary(rows, after: int = 5) -> list[dict]:
 
 
 def paired_against(runs, baseline: str = "none") -> list[dict]:
-    """Held-out differences ``tightener - baseline`` per scenario and ablation, paired by seed (the same held-out
-    episodes) within the same ablation, for each of :data:`PAIRED_METRICS`; ``runs`` as
+    """Held-out differences ``tightener - baseline`` per scenario and variant, paired by seed (the same held-out
+    episodes) within the same variant (ablation and route margin), for each of :data:`PAIRED_METRICS`; ``runs`` as
     :func:`~quasinav.analysis.aggregate.load_runs` gives them."""
     by_key = {}
     for r in runs:
         c = r["config"]
-        key = (c["scenario.name"], c["ablation"], c["tightening.kind"], c["seed"])
+        key = (c["scenario.name"], _variant(c["ablation"], c["algo.route_margin_deg"]), c["tightening.kind"], c["seed"])
         if key in by_key:
             raise ValueError(f"two evaluated runs of {key}: keep one of them")
         by_key[key] = r["metrics"]
@@ -142,7 +150,7 @@ def write_safety_report(rows, runs, path, command: str, machine: str) -> Path:
     for r in binding_summary(rows):
         lines.append(f"| {r['scenario']} | {r['tightening']} | {r['seeds']} | {100 * r['active_share']:.0f}% | "
                      f"{100 * r['train_violation_rate']:.2f}% | {100 * r['limit']:.2f}% |")
-    lines += ["", "## Held-out differences against `tightening=none` of the same ablation (paired by seed; mean ± 95% "
+    lines += ["", "## Held-out differences against `tightening=none` of the same variant (paired by seed; mean ± 95% "
               "t-interval)", "",
               "| scenario | tightening | " + " | ".join(label for _, label, _ in PAIRED_METRICS) + " |",
               "|---|---|" + "---|" * len(PAIRED_METRICS)]
