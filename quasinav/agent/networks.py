@@ -25,6 +25,7 @@ from quasinav.quasimetrics import StateActionEmbedding, make_head
 from quasinav.transforms.quasimetric_state import QM_FRAMES, local_frame, qm_state_size
 
 __all__ = ["PursuitPrior", "QuasimetricModel", "QuasimetricFeatures", "ResidualQuasimetricValue", "make_actor",
+           "policy_distribution",
            "make_critic"]
 
 
@@ -133,9 +134,17 @@ def make_actor(in_key: str, in_dim: int, low: torch.Tensor, high: torch.Tensor, 
         module = LeanModule(net, in_keys=[in_key], out_keys=["loc", "scale"])
     else:
         module = LeanModule(PursuitPrior(mlp, low, high), in_keys=[in_key, prior_key], out_keys=["loc", "scale"])
+    return policy_distribution(module, low, high)
+
+
+def policy_distribution(params_module, low: torch.Tensor, high: torch.Tensor, distribution_class=TanhNormal,
+                        **distribution_kwargs) -> ProbabilisticActor:
+    """The ``ProbabilisticActor`` every policy here is: ``distribution_class`` (default Tanh-Normal) on the ``loc``
+    and ``scale`` that ``params_module`` writes, within ``low``/``high``, logging ``action_log_prob``."""
     return ProbabilisticActor(
-        module, in_keys=["loc", "scale"], distribution_class=TanhNormal,
-        distribution_kwargs={"low": low, "high": high}, return_log_prob=True, log_prob_key="action_log_prob",
+        params_module, in_keys=["loc", "scale"], distribution_class=distribution_class,
+        distribution_kwargs={"low": low, "high": high, **distribution_kwargs}, return_log_prob=True,
+        log_prob_key="action_log_prob",
     )
 
 

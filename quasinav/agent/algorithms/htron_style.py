@@ -30,11 +30,11 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.modules import ProbabilisticActor
 
 from quasinav.agent.algorithms import register_algorithm
 from quasinav.agent.algorithms.base import ActorUpdate, require_no_tightening
 from quasinav.agent.distributions import TanhStudentT
+from quasinav.agent.networks import policy_distribution
 from quasinav.objectives import ReinforceLoss
 
 __all__ = ["HTRONActorUpdate", "SPARSE_REWARD_KEY", "sparse_reward"]
@@ -46,15 +46,6 @@ def sparse_reward(success: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
     """+1 where s' is the goal, -1 where the episode ends without it (failure or time limit), else 0."""
     success, done = success.bool(), done.bool()
     return success.float() - (done & ~success).float()
-
-
-def heavy_tailed_actor(params_module, low: torch.Tensor, high: torch.Tensor, df: float) -> ProbabilisticActor:
-    """A ``ProbabilisticActor`` sampling :class:`TanhStudentT` from the ``loc``/``scale`` of ``params_module``."""
-    return ProbabilisticActor(
-        params_module, in_keys=["loc", "scale"], distribution_class=TanhStudentT,
-        distribution_kwargs={"low": low, "high": high, "df": float(df)}, return_log_prob=True,
-        log_prob_key="action_log_prob",
-    )
 
 
 @register_algorithm("htron_style")
@@ -74,7 +65,7 @@ class HTRONActorUpdate(ActorUpdate):
     def make_actor(cls, in_key, in_dim, low, high, algo, prior_key):
         # the shared network (MLP, as a residual on the pursuit prior if prior_key) writing loc and scale
         shared = super().make_actor(in_key, in_dim, low, high, algo, prior_key)
-        return heavy_tailed_actor(shared.module[0], low, high, algo.student_t_df)
+        return policy_distribution(shared.module[0], low, high, TanhStudentT, df=float(algo.student_t_df))
 
     @classmethod
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> HTRONActorUpdate:

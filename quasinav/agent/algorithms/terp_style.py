@@ -46,13 +46,14 @@ from tensordict import TensorDictBase
 from torch import nn
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
 from quasinav.agent.algorithms import register_algorithm
 from quasinav.agent.algorithms.base import ActorUpdate, require_no_tightening
 from quasinav.agent.attention import AttentionEncoder
 from quasinav.agent.modules import LeanModule
+from quasinav.agent.networks import policy_distribution
 from quasinav.costs import Failure
 
 __all__ = ["TERPStyleUpdate", "TERPActorNet", "TERPCriticNet", "heading_gradients", "terp_vector", "terp_reward",
@@ -172,10 +173,7 @@ class TERPStyleUpdate(ActorUpdate):
             raise ValueError(f"algo.name={algo.name} (TERP) has no pursuit prior: algo.pursuit_prior must be false")
         net = TERPActorNet(in_dim, algo.hidden, algo.terp_patch_spacing, algo.exploration_std)
         module = LeanModule(net, in_keys=[in_key, *TERP_INPUTS], out_keys=["loc", "scale"])
-        return ProbabilisticActor(
-            module, in_keys=["loc", "scale"], distribution_class=TanhNormal,
-            distribution_kwargs={"low": low, "high": high}, return_log_prob=True, log_prob_key="action_log_prob",
-        )
+        return policy_distribution(module, low, high)
 
     @classmethod
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> TERPStyleUpdate:
