@@ -9,8 +9,8 @@ defaults:
   - quasimetric: iqe
   - ablation: full
   - logger: csv
-  - optional experiment: null
-  - optional sweep: null  # a committed grid (conf/sweep/): quasinav-train -m sweep=ablations
+  - experiment: null
+  - sweep: null  # a committed grid (conf/sweep/): quasinav-train -m sweep=ablations
   - override hydra/help: train
 
 seed: 0

@@ -47,6 +47,11 @@ def test_group_options_select_what_they_name(group, field, options):
         ("algo.route_margin_deg=-1", ValueError, "algo.route_margin_deg"),
         ("quasimetric.target=time", ConfigCompositionException, "quasimetric.target"),
         ("env.goal_bonus=-5", ValueError, "env.goal_bonus must be >= 0"),
+        ("algo.fvp_subsample=0", ValueError, "algo.fvp_subsample must be > 0"),
+        ("algo.fvp_subsample=2.5", ConfigCompositionException, "fvp_subsample"),
+        # a misspelt preset must not run the defaults instead
+        ("experiment=dmeo", MissingConfigException, "experiment/dmeo"),
+        ("sweep=ablation", MissingConfigException, "sweep/ablation"),
     ],
 )
 def test_bad_configs_fail_naming_the_key(override, error, message):

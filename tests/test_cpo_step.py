@@ -71,6 +71,28 @@ def test_step_respects_trust_region_and_conditions(direction, c):
     assert all(math.isfinite(v) for v in (info.q, info.r, info.s, info.lam, info.nu, info.cg_residual))
 
 
+def test_fvp_subsample_takes_the_curvature_from_every_kth_sample():
+    """On a batch whose every sample is repeated k times in a row, the strided subsample holds each sample once:
+    the same curvature, so the same step as the full-batch FVP; on a plain batch the subsample's step differs."""
+    k = 4
+    steps = {}
+    for name, stride, repeat in (("full", 1, True), ("strided", k, True), ("plain_full", 1, False),
+                                 ("plain_strided", k, False)):
+        actor, loss, batch = _setup()
+        flat = batch.reshape(-1)
+        if repeat:
+            flat = flat[torch.arange(flat.numel()).repeat_interleave(k)]
+        info = CPOStep(actor.parameters(), target_kl=TARGET_KL, fvp_subsample=stride)(loss, flat, c=-0.2)
+        steps[name] = (info, torch.cat([p.detach().reshape(-1) for p in actor.parameters()]))
+    assert steps["full"][0].accepted and steps["strided"][0].accepted
+    torch.testing.assert_close(steps["strided"][1], steps["full"][1], atol=1e-6, rtol=1e-5)
+    assert steps["strided"][0].q == pytest.approx(steps["full"][0].q, rel=1e-4)
+    assert steps["plain_strided"][0].q != pytest.approx(steps["plain_full"][0].q, rel=1e-3)
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="fvp_subsample"):
+            CPOStep(_setup()[0].parameters(), fvp_subsample=bad)
+
+
 def test_line_search_failure_restores_params_exactly():
     actor, loss, batch = _setup()
     snap = _snapshot(actor)

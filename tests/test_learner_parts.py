@@ -87,7 +87,7 @@ def test_first_order_losses_compute_no_critic_loss_the_critic_update_would_disca
     env, learner = build(compose_config("train", [*SMOKE, f"algo={algo}"]))
     batch, mask = collect_episodes(env, learner.policy, 20, on_reset=learner.begin_episodes)
     env.close()
-    learner._prepare(batch)
+    learner._prepare(batch, mask)
     learner.actor_update.estimate_advantages(batch)
     losses = learner.actor_update.loss(batch[mask])
     assert "loss_objective" in losses.keys() and "loss_critic" not in losses.keys()
@@ -114,3 +114,39 @@ def test_policy_fingerprint_follows_the_acting_parameters_only():
     assert learner.policy_fingerprint() == before
     next(learner.quasimetric.parameters()).data.add_(1e-3)  # the quasimetric plans the route
     assert learner.policy_fingerprint() != before
+
+
+def test_segment_fit_in_the_loop_trains_on_segments_of_each_collected_episode():
+    """quasimetric.loss=segment: each collected step gets a segment of its own episode (never into the masked
+    tail), its energy the sum of the steps it spans, its end state the s' of its last step; the update trains."""
+    cfg = compose_config("train", [*SMOKE, "quasimetric.inputs=terrain", "quasimetric.frame=local",
+                                   "quasimetric.loss=segment", "quasimetric.max_segment=6"])
+    env, learner = build(cfg)
+    torch.manual_seed(0)
+    batch, mask = collect_episodes(env, learner.policy, 30, on_reset=learner.begin_episodes)
+    env.close()
+    assert learner.quasimetric.frame == "local" and learner.quasimetric_update.needs_segments
+    assert mask.all()  # no episode ends this soon: end env 0's at step 12, as a done there would
+    mask = mask.clone()
+    mask[0, 12:] = False
+    learner._prepare(batch, mask)
+    steps = batch["future", "qm_state"].new_zeros(mask.shape)
+    energy = batch["next", "energy"].squeeze(-1)
+    for n in range(mask.shape[0]):
+        end = int(mask[n].sum())  # one episode per row: the real steps come first
+        for t in range(end):
+            match = [k for k in range(1, 7) if t + k <= end and torch.equal(batch["future", "qm_state"][n, t],
+                                                                             batch["next", "qm_state"][n, t + k - 1])]
+            assert match, (n, t)
+            k = match[0]
+            steps[n, t] = k
+            assert float(batch["future", "energy"][n, t]) == pytest.approx(float(energy[n, t:t + k].sum()), rel=1e-5)
+    assert steps[mask].max() > 1  # segments longer than one step
+    metrics = learner.update(batch, mask)
+    assert metrics["quasimetric/loss_segment"] > 0
+
+
+def test_a_local_frame_quasimetric_needs_the_segment_loss():
+    with pytest.raises(ValueError, match="quasimetric.frame=local .* needs quasimetric.loss=segment, got "
+                                         "quasimetric.loss=cost"):
+        compose_config("train", [*SMOKE, "quasimetric.frame=local"])

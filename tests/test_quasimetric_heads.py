@@ -93,6 +93,18 @@ def test_broadcasting_and_pairwise_shapes(name):
 
 
 @pytest.mark.parametrize("name", HEADS)
+def test_edges_equal_the_heads_distances_between_the_edges_nodes(name):
+    head = _randomised(name, 0)
+    x, _, _ = _triples(40, 3)  # ties and duplicates included: IQE sorts each node once for all its edges
+    z = x.float()
+    g = torch.Generator().manual_seed(0)
+    src, dst = torch.randint(0, 40, (300,), generator=g), torch.randint(0, 40, (300,), generator=g)
+    torch.testing.assert_close(head.edges(z, src, dst), head(z[src], z[dst]), atol=1e-6, rtol=1e-6)
+    with pytest.raises(ValueError, match="edges expects"):
+        head.edges(z, src, dst[:-1])
+
+
+@pytest.mark.parametrize("name", HEADS)
 def test_bad_shape_raises(name):
     head = HEADS[name]()
     with pytest.raises(ValueError, match=f"\\(\\.\\.\\., {DIM}\\)"):

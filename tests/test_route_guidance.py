@@ -11,6 +11,7 @@ from tensordict import TensorDict
 from quasinav.agent.networks import PursuitPrior, QuasimetricModel
 from quasinav.evaluation.episode_metrics import route_cost_spearman
 from quasinav.planning.route_field import RouteGuidance
+from quasinav.quasimetrics import QuasimetricHead
 from quasinav.terrain import make_scenario, plane_scenario
 
 
@@ -96,6 +97,17 @@ def test_off_graph_positions_steer_back_to_the_graph_with_a_higher_cost(hill):
     assert float(td["route_cost"]) > float(guide(_pose(hill.goal))["route_cost"])
 
 
+class _FunctionHead(QuasimetricHead):
+    """A head that computes ``fn(x, y)``; its ``edges`` is the base class's ``fn(z[src], z[dst])``."""
+
+    def __init__(self, fn, dim: int):
+        super().__init__(dim)
+        self.fn = fn
+
+    def _distance(self, x, y):
+        return self.fn(x, y)
+
+
 class _Quasimetric:
     """A stand-in for QuasimetricModel: ``head`` on ``embed_state`` of the nodes' qm_state."""
 
@@ -112,10 +124,11 @@ def test_learned_weights_are_scale_free_metres_and_a_length_quasimetric_routes_l
     lengths = RouteGuidance([flat], "distance").graphs[0].lengths
     assert weights.sum() == pytest.approx(lengths.sum())  # metres of average terrain
     assert not np.allclose(weights, lengths, rtol=0.05)  # the untrained d is not the edge length already
-    scaled = _Quasimetric(lambda a, b: 37.5 * model.head(a, b), model.embedding.embed_state)
+    scaled = _Quasimetric(_FunctionHead(lambda a, b: 37.5 * model.head(a, b), model.head.dim),
+                          model.embedding.embed_state)
     np.testing.assert_allclose(RouteGuidance([flat], "learned", scaled).edge_weights(0), weights, rtol=1e-5)
     # d = 3 x the horizontal distance between the nodes: the routes of mode="distance"
-    planar = _Quasimetric(lambda a, b: 3.0 * (a[..., :2] - b[..., :2]).norm(dim=-1))
+    planar = _Quasimetric(_FunctionHead(lambda a, b: 3.0 * (a[..., :2] - b[..., :2]).norm(dim=-1), 3))
     guides = [RouteGuidance([flat], "learned", planar), RouteGuidance([flat], "distance")]
     for guide in guides:
         _plan(guide, (5.0, 3.0))

@@ -112,7 +112,7 @@ def test_critic_update_refuses_a_critic_with_two_outputs():
 @pytest.mark.parametrize("overrides", [[], ["ablation=no_embedding"]])
 def test_prepare_reuses_the_collected_inputs_and_matches_recomputing_them(overrides):
     env, learner = build(compose_config("train", [*SMOKE, *overrides]))
-    batch, _ = learner.collect(env, 12)
+    batch, mask = learner.collect(env, 12)
     env.close()
     keys = learner.input_keys
     expected = batch.exclude(*keys, *(("next", k) for k in keys)).clone()
@@ -120,7 +120,7 @@ def test_prepare_reuses_the_collected_inputs_and_matches_recomputing_them(overri
         learner._write_inputs(td)
     computed, write = [], learner._write_inputs
     learner._write_inputs = lambda td: (computed.append(td.batch_size), write(td))
-    learner._prepare(batch)  # reuses s's inputs, shifts them to s' and computes only the last step's
+    learner._prepare(batch, mask)  # reuses s's inputs, shifts them to s' and computes only the last step's
     assert computed == [batch.batch_size[:1]]
     for key in keys:  # to float precision: a network's output rounds differently at another batch size
         torch.testing.assert_close(batch[key], expected[key])

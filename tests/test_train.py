@@ -155,7 +155,7 @@ def test_shaping_pays_progress_on_the_route_cost_and_nothing_for_standing_still(
     still = batch.clone()
     still["next", "pose"] = still["pose"].clone()  # a batch in which nobody moved
     for td in (batch, still):
-        learner._prepare(td)
+        learner._prepare(td, mask)
     progress = batch["route_cost"] - batch["next", "route_cost"]
     torch.testing.assert_close(batch["next", "shaped_reward"], batch["next", "reward"] + 2.0 * progress)
     assert progress.abs().sum() > 0

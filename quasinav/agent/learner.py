@@ -166,8 +166,8 @@ class Learner:
         self.prepare(td)
 
     @torch.no_grad()
-    def _prepare(self, batch: TensorDictBase) -> None:
-        """Policy inputs at s and s', the quasimetric's step cost, and the potential-based shaping.
+    def _prepare(self, batch: TensorDictBase, mask: torch.Tensor) -> None:
+        """Policy inputs at s and s', the quasimetric's step cost (and segments), and the potential-based shaping.
 
         The inputs at s are those the policy wrote while collecting (computed only if missing). Where every s'
         is the next step's s (a batch from :meth:`collect`), the inputs at s' are those of s one step later and
@@ -184,6 +184,8 @@ class Learner:
         else:
             self._write_inputs(nxt)
         if self.quasimetric_update is not None:
+            if self.quasimetric_update.needs_segments:
+                self.quasimetric_update.write_segments(batch, mask)
             self.quasimetric_update.write_step_cost(batch)
         if self.shaping_weight is not None:
             progress = batch[self.value_key] - batch["next", self.value_key]
@@ -197,7 +199,7 @@ class Learner:
             return {}
         clock = time.perf_counter
         t0 = clock()
-        self._prepare(batch)
+        self._prepare(batch, mask)
         with torch.no_grad():
             self.actor_update.estimate_advantages(batch)
         batch["next", "action"] = torch.cat([batch["action"][:, 1:], batch["action"][:, -1:]], dim=1)

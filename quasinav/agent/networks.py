@@ -48,7 +48,7 @@ class QuasimetricModel(nn.Module):
     @classmethod
     def from_config(cls, q) -> QuasimetricModel:
         """Build from the ``quasimetric`` config node."""
-        return cls(q.head, q.dim, q.components, q.hidden, q.inputs)
+        return cls(q.head, q.dim, q.components, q.hidden, q.inputs, frame=q.frame)
 
     def framed(self, state: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The pair (state, goal) in the model's frame (unchanged in the world frame)."""

@@ -6,8 +6,9 @@ train the loss (:class:`~quasinav.objectives.QuasimetricCostLoss`, QRL-style, th
 :class:`~quasinav.objectives.QuasimetricContrastiveLoss`, or :class:`~quasinav.objectives.SegmentCostLoss`).
 
 The multi-step constraint of the cost loss and the segment loss also read a later state of the same episode,
-``("future", "qm_state")``, and the step cost summed up to it, ``("future", target)`` (the offline route check
-writes them, :mod:`quasinav.validation.route_quality`). A model in the local frame
+``("future", "qm_state")``, and the step cost summed up to it, ``("future", target)``
+(:func:`~quasinav.agent.segments.future_segments`: :meth:`QuasimetricUpdate.write_segments` writes them into a
+collected batch, the offline route check into its own, :mod:`quasinav.validation.route_quality`). A model in the local frame
 (:class:`~quasinav.agent.networks.QuasimetricModel`) is trained on pairs taken relative to their first state.
 """
 
@@ -17,6 +18,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from quasinav.agent.segments import future_segments
 from quasinav.objectives import QuasimetricContrastiveLoss, QuasimetricCostLoss, SegmentCostLoss
 from quasinav.transforms.quasimetric_state import local_frame
 
@@ -37,11 +39,12 @@ class QuasimetricUpdate:
         lr, lagrange_lr: Adam learning rates of the loss's primal parameters and of its dual multiplier.
         updates: minibatch updates per iteration; batch_size, buffer_size: the replay buffer's.
         offset, epsilon, init_lagrange, multistep: the cost loss's; margin: the contrastive loss's.
+        max_segment: the longest segment (steps) :meth:`write_segments` draws.
     """
 
     def __init__(self, model, *, loss: str, target: str, cost_scale: float, lr: float, lagrange_lr: float,
                  updates: int, batch_size: int, buffer_size: int, offset: float, epsilon: float, margin: float,
-                 init_lagrange: float = 0.01, multistep: bool = False):
+                 init_lagrange: float = 0.01, multistep: bool = False, max_segment: int = 16):
         if model.frame == "local" and loss != "segment":
             raise ValueError(f"a local-frame quasimetric compares no random pairs: it needs loss='segment', "
                              f"not {loss!r}")
@@ -64,6 +67,7 @@ class QuasimetricUpdate:
         if loss != "segment":
             self.loss.set_keys(next_observation=("next", "qm_state"))
         self.target, self.cost_scale, self.updates, self.frame = target, cost_scale, updates, model.frame
+        self.needs_segments, self.max_segment = FUTURE_KEYS[0] in self.keys, max_segment
         # the cost loss's multiplier gets its own, faster group (QRL: 1e-2), as its docstring asks
         dual = [p for n, p in self.loss.named_parameters() if n == "raw_lagrange"]
         primal = [p for n, p in self.loss.named_parameters() if n != "raw_lagrange"]
@@ -76,7 +80,15 @@ class QuasimetricUpdate:
         """Build from the ``quasimetric`` config node."""
         return cls(model, loss=q.loss, target=q.target, cost_scale=q.cost_scale, lr=q.lr, lagrange_lr=q.lagrange_lr,
                    updates=q.updates_per_iter, batch_size=q.batch_size, buffer_size=q.buffer_size, offset=q.offset,
-                   epsilon=q.epsilon, margin=q.margin)
+                   epsilon=q.epsilon, margin=q.margin, max_segment=q.max_segment)
+
+    def write_segments(self, batch: TensorDictBase, mask: torch.Tensor) -> None:
+        """``("future", "qm_state")`` and ``("future", target)`` of each step of ``[N, T]`` collected episodes
+        (``mask`` marks the real steps, one episode per row), from ``("next", "qm_state")`` and
+        ``("next", target)``; segment lengths drawn from torch's global generator."""
+        future = future_segments(batch["next", "qm_state"], {self.target: batch["next", self.target]},
+                                 (~mask).long(), max_segment=self.max_segment)
+        batch["future"] = {"qm_state": future["qm_state"], self.target: future[self.target]}
 
     def write_step_cost(self, batch: TensorDictBase) -> None:
         """``("next", "qm_cost")`` = the step's ``target`` times ``cost_scale`` (and ``("future", "qm_cost")`` the

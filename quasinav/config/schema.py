@@ -53,6 +53,12 @@ class QuasimetricTarget(Enum):
 class EmbeddingLoss(Enum):
     cost = "cost"
     contrastive = "contrastive"
+    segment = "segment"
+
+
+class QuasimetricFrame(Enum):
+    world = "world"
+    local = "local"
 
 
 class LoggerBackend(Enum):
@@ -148,6 +154,11 @@ class QuasimetricConfig:
     # the step cost d learns: the measured ``energy`` (J; asymmetric, and > 0 on flat ground, so routes
     # differ in length) or the scenario ``cost`` (the hill's C_hill is 0 on flat ground)
     target: QuasimetricTarget = QuasimetricTarget.energy
+    # where pairs are compared (quasinav.transforms.quasimetric_state.local_frame): as they are (``world``), or
+    # with positions relative to the first state (``local``: an edge's weight depends on the move and the terrain,
+    # not on where on the map it lies; needs loss=segment, which fits driven segments of <= max_segment steps)
+    frame: QuasimetricFrame = QuasimetricFrame.world
+    max_segment: int = 16
     cost_scale: float = 0.01  # quasimetric units per target unit (0.01: d in hundreds of J)
     dim: int = 64
     components: int = 8  # IQE components (dim must be divisible)
@@ -163,12 +174,15 @@ class QuasimetricConfig:
 
     def __post_init__(self):
         for key in ("dim", "components", "hidden", "updates_per_iter", "batch_size", "buffer_size", "offset",
-                    "epsilon", "margin", "cost_scale"):
+                    "epsilon", "margin", "cost_scale", "max_segment"):
             _positive(f"quasimetric.{key}", getattr(self, key))
         _positive("quasimetric.lr", self.lr)
         _positive("quasimetric.lagrange_lr", self.lagrange_lr)
         if self.dim % self.components:
             raise ValueError(f"quasimetric.dim ({self.dim}) must be divisible by quasimetric.components ({self.components})")
+        if option(self.frame) == "local" and option(self.loss) != "segment":
+            raise ValueError(f"quasimetric.frame=local compares no random pairs: it needs quasimetric.loss=segment, "
+                             f"got quasimetric.loss={option(self.loss)}")
 
 
 @dataclass
@@ -182,6 +196,7 @@ class AlgoConfig:
     gae_lambda: float = 0.95
     cost_limit: float = 0.02  # delta_v: allowed per-step violation rate (the paper reports ~2% with tightening)
     target_kl: float = 0.01
+    fvp_subsample: int = 5  # CPO's Fisher-vector products on every k-th sample of the batch (1: all; CPOStep)
     hidden: int = 128
     critic_lr: float = 1e-3
     critic_epochs: int = 10
@@ -222,7 +237,7 @@ class AlgoConfig:
         if not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"algo.gae_lambda must lie in [0, 1], got {self.gae_lambda}")
         _open_unit("algo.cost_limit", self.cost_limit)
-        for key in ("target_kl", "critic_lr", "actor_lr", "clip_epsilon", "lagrangian_lr", "hidden",
+        for key in ("target_kl", "fvp_subsample", "critic_lr", "actor_lr", "clip_epsilon", "lagrangian_lr", "hidden",
                     "critic_epochs", "ppo_epochs", "minibatch_size", "route_stride", "route_lookahead",
                     "shaping_weight"):
             _positive(f"algo.{key}", getattr(self, key))

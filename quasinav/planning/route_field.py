@@ -83,6 +83,10 @@ class _MapGraph:
         # csgraph reads explicit zeros as missing edges: floor the weights
         return csr_matrix((np.maximum(weights, 1e-9), (self.src, self.dst)), shape=(self.n, self.n))
 
+    def reversed_matrix(self, weights: np.ndarray) -> csr_matrix:
+        """The graph with every edge reversed, for searches from the goal (cost-to-go)."""
+        return self.matrix(weights).T.tocsr()
+
 
 class RouteGuidance(TensorDictModuleBase):
     """Plans per-env routes to the goals and writes ``route_vector`` / ``route_cost`` from ``pose``.
@@ -143,14 +147,15 @@ class RouteGuidance(TensorDictModuleBase):
             raw = g.class_cost
         elif self.quasimetric.frame == "world":
             z = self.quasimetric.embedding.embed_state(g.states)  # each node once
-            raw = self.quasimetric.head(z[g.src], z[g.dst]).double().numpy()
+            raw = self.quasimetric.head.edges(z, torch.from_numpy(g.src), torch.from_numpy(g.dst)).double().numpy()
         else:  # each edge in its source's frame
             raw = torch.cat([self.quasimetric.distance(g.states[a], g.states[b]) for a, b in
                              zip(np.array_split(g.src, _CHUNKS), np.array_split(g.dst, _CHUNKS))]).double().numpy()
         return raw * (g.lengths.sum() / max(raw.sum(), 1e-12))
 
-    def _field(self, k: int, goal: tuple[float, float], weights: np.ndarray):
-        """Cost-to-go (n,), steering points (n, 2) and reaches-the-goal mask (n,) of map ``k`` to ``goal``.
+    def _field(self, k: int, goal: tuple[float, float], reversed_graph: csr_matrix):
+        """Cost-to-go (n,), steering points (n, 2) and reaches-the-goal mask (n,) of map ``k`` to ``goal``
+        on ``reversed_graph`` (:meth:`_MapGraph.reversed_matrix` of the mode's edge weights).
 
         The search starts from every node within the goal radius that an edge leads to (the nearest such
         node if none is that close): a goal cell the tightened graph drops must not cut the goal off.
@@ -163,7 +168,7 @@ class RouteGuidance(TensorDictModuleBase):
         sources = np.flatnonzero(g.entered & (gap <= self.goal_radius))
         if not sources.size:
             sources = [int(np.argmin(np.where(g.entered, gap, np.inf)))]
-        dist, succ, _ = csgraph.dijkstra(g.matrix(weights).T.tocsr(), indices=sources, return_predecessors=True,
+        dist, succ, _ = csgraph.dijkstra(reversed_graph, indices=sources, return_predecessors=True,
                                          min_only=True)
         ahead, arc = np.arange(g.n), np.zeros(g.n)
         for _ in range(self.max_hops):  # walk each node's route until `lookahead` metres of arc
@@ -190,12 +195,12 @@ class RouteGuidance(TensorDictModuleBase):
     def plan(self, map_ids: torch.Tensor, goals: torch.Tensor) -> None:
         """Plan every env's route: env ``i`` on map ``map_ids[i]`` to ``goals[i]`` (x, y)."""
         keys = [(k, tuple(goal)) for k, goal in zip(map_ids.tolist(), goals.cpu().double().tolist())]
-        weights, fields = {}, {}
+        graphs, fields = {}, {}
         for k, goal in keys:
             if (k, goal) not in fields:
-                if k not in weights:
-                    weights[k] = self.edge_weights(k)
-                fields[k, goal] = self._field(k, goal, weights[k])
+                if k not in graphs:
+                    graphs[k] = self.graphs[k].reversed_matrix(self.edge_weights(k))
+                fields[k, goal] = self._field(k, goal, graphs[k])
         chosen = [fields[key] for key in keys]
         self.cost_to_go = torch.tensor(np.stack([c for c, _, _ in chosen]), dtype=torch.float32)
         self.targets = torch.tensor(np.stack([t for _, t, _ in chosen]), dtype=torch.float32)

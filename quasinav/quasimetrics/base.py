@@ -11,7 +11,8 @@ class QuasimetricHead(nn.Module):
 
     A head maps two embedding tensors ``x`` and ``y`` of shape ``(..., dim)`` (broadcastable
     against each other) to distances ``d(x, y)`` of the broadcast batch shape ``(...)``.
-    ``pairwise(x, y)`` gives the ``(B, B')`` table ``d(x_i, y_j)``.
+    ``pairwise(x, y)`` gives the ``(B, B')`` table ``d(x_i, y_j)``, ``edges(z, src, dst)`` the distances
+    along a graph's edges from its nodes' embeddings.
 
     Subclasses implement :meth:`_distance` on already broadcast inputs and set the flags
     ``guaranteed_quasimetric`` (d >= 0, d(x, x) = 0 and the triangle inequality hold for
@@ -55,8 +56,20 @@ class QuasimetricHead(nn.Module):
             )
         return self._pairwise(x, y)
 
+    def edges(self, z: torch.Tensor, src: torch.Tensor, dst: torch.Tensor) -> torch.Tensor:
+        """Distances ``d(z[src[e]], z[dst[e]])`` along a graph's edges ``e``, from the nodes' embeddings
+        ``z`` of shape ``(nodes, dim)``; a head may share per-node work between a node's edges."""
+        self._check(z, "z")
+        if z.ndim != 2 or src.shape != dst.shape or src.ndim != 1:
+            raise ValueError(f"edges expects z of shape (nodes, {self.dim}) and 1-D src, dst of one length, "
+                             f"got {tuple(z.shape)}, {tuple(src.shape)}, {tuple(dst.shape)}")
+        return self._edges(z, src, dst)
+
     def _distance(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         raise NotImplementedError
+
+    def _edges(self, z: torch.Tensor, src: torch.Tensor, dst: torch.Tensor) -> torch.Tensor:
+        return self._distance(z[src], z[dst])
 
     def _pairwise(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         return self(x.unsqueeze(-2), y.unsqueeze(-3))

@@ -10,11 +10,12 @@ from torch import nn
 from quasinav.quasimetrics.base import QuasimetricHead
 
 
-def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+def interval_union_length(x: torch.Tensor, y: torch.Tensor, order: torch.Tensor | None = None) -> torch.Tensor:
     """Lebesgue length of ``union_j [x_j, max(x_j, y_j)]`` over the last dimension.
 
     Sweep over the intervals sorted by start: each adds ``relu(end_j - max(start_j, M_j))``
-    where ``M_j`` is the largest end of the intervals before it.
+    where ``M_j`` is the largest end of the intervals before it. ``order`` is ``x``'s argsort along the last
+    dimension, when the caller already has it (e.g. one sort per graph node for all its edges).
 
     Examples:
         >>> interval_union_length(torch.tensor([0.0, 2.0]), torch.tensor([1.0, 3.0]))
@@ -24,10 +25,18 @@ def interval_union_length(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         >>> interval_union_length(torch.tensor([1.0, 2.0]), torch.tensor([0.0, 0.0]))
         tensor(0.)
     """
-    start, order = torch.sort(x, dim=-1)
+    if order is None:
+        start, order = torch.sort(x, dim=-1)
+    else:
+        start = x.gather(-1, order)
     end = torch.maximum(x, y).gather(-1, order)
-    previous_end = torch.cummax(end, dim=-1).values[..., :-1]
-    covered = torch.cat([start[..., :1], torch.maximum(start[..., 1:], previous_end)], -1)
+    # the running max of the ends, column by column: exact, and ~2x faster than torch.cummax over the few
+    # coordinates of a component on the CPU
+    covered, reach = [start[..., 0]], end[..., 0]
+    for j in range(1, end.shape[-1]):
+        covered.append(torch.maximum(start[..., j], reach))
+        reach = torch.maximum(reach, end[..., j])
+    covered = torch.stack(covered, -1)
     return torch.relu(end - covered).sum(-1)
 
 
@@ -77,9 +86,18 @@ class IQEHead(QuasimetricHead):
         if reduction == "maxmean":
             self.raw_alpha = nn.Parameter(torch.tensor(-1.0))
 
+    def _components(self, t: torch.Tensor) -> torch.Tensor:
+        return t.reshape(*t.shape[:-1], self.components, self.dim // self.components)
+
     def _distance(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        shape = (*x.shape[:-1], self.components, self.dim // self.components)
-        per_component = interval_union_length(x.reshape(shape), y.reshape(shape))
+        return self._reduce(interval_union_length(self._components(x), self._components(y)))
+
+    def _edges(self, z: torch.Tensor, src: torch.Tensor, dst: torch.Tensor) -> torch.Tensor:
+        order = torch.sort(self._components(z), dim=-1).indices  # each node once, not once per edge
+        x, y = self._components(z[src]), self._components(z[dst])
+        return self._reduce(interval_union_length(x, y, order[src]))
+
+    def _reduce(self, per_component: torch.Tensor) -> torch.Tensor:
         if self.reduction == "sum":
             return per_component.sum(-1)
         alpha = torch.sigmoid(self.raw_alpha)

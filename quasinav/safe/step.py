@@ -72,6 +72,10 @@ class CPOStep:
         params: the actor parameters to move (the FVP covers exactly these).
         target_kl: trust-region radius ``delta_KL`` > 0.
         cg_iters, cg_damping, cg_tol: conjugate-gradient settings (damping is added to the FVP).
+        fvp_subsample: the Fisher-vector products use every ``fvp_subsample``-th sample of the batch (1: all).
+            The curvature is an average over states, so a strided subset estimates it at a fraction of the cost;
+            the gradients, the dual and the line search still use the whole batch. (OpenAI Baselines' TRPO
+            uses every 5th sample the same way.)
         backtrack_coeff: line-search factor ``beta`` in (0, 1); ``backtrack_iters``: trials ``J``.
         direction: ``"cpo"``, ``"trpo"`` (constraint ignored) or ``"pcpo"``.
     """
@@ -87,6 +91,7 @@ class CPOStep:
         backtrack_coeff: float = 0.8,
         backtrack_iters: int = 15,
         direction: str = "cpo",
+        fvp_subsample: int = 1,
     ):
         self.params = [p for p in params if p.requires_grad]
         if not self.params:
@@ -97,12 +102,15 @@ class CPOStep:
             raise ValueError(f"backtrack_coeff must be in (0, 1), got {backtrack_coeff!r}")
         if backtrack_iters < 1 or cg_iters < 1:
             raise ValueError(f"backtrack_iters and cg_iters must be >= 1, got {backtrack_iters!r}, {cg_iters!r}")
+        if isinstance(fvp_subsample, bool) or int(fvp_subsample) != fvp_subsample or fvp_subsample < 1:
+            raise ValueError(f"fvp_subsample must be an integer >= 1, got {fvp_subsample!r}")
         if direction not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
         self.target_kl = float(target_kl)
         self.cg_iters, self.cg_damping, self.cg_tol = int(cg_iters), float(cg_damping), float(cg_tol)
         self.backtrack_coeff, self.backtrack_iters = float(backtrack_coeff), int(backtrack_iters)
         self.direction = direction
+        self.fvp_subsample = int(fvp_subsample)
 
     def _flat_params(self) -> torch.Tensor:
         return torch.cat([p.detach().reshape(-1) for p in self.params])
@@ -115,6 +123,12 @@ class CPOStep:
             p.copy_(flat[i : i + n].view_as(p))
             i += n
 
+    def _fvp_kl(self, loss_module, tensordict: TensorDictBase, kl: torch.Tensor) -> torch.Tensor:
+        """The batch-mean KL whose Hessian the FVP takes: ``kl`` itself, or over the strided subsample."""
+        if self.fvp_subsample == 1 or tensordict.numel() < 2 * self.fvp_subsample:
+            return kl
+        return loss_module.surrogates(tensordict.reshape(-1)[:: self.fvp_subsample])["kl"]
+
     def __call__(self, loss_module, tensordict: TensorDictBase, c: float) -> CPOStepInfo:
         c = float(c)
         if not math.isfinite(c):
@@ -123,7 +137,7 @@ class CPOStep:
         reward0, cost0 = float(out["surrogate_reward"].detach()), float(out["surrogate_cost"].detach())
         g = flat_grad(out["surrogate_reward"], self.params, retain_graph=True)
         b = flat_grad(out["surrogate_cost"], self.params, retain_graph=True)
-        fvp = make_fvp(out["kl"], self.params, self.cg_damping)
+        fvp = make_fvp(self._fvp_kl(loss_module, tensordict, out["kl"]), self.params, self.cg_damping)
         hinv_g, info_g = conjugate_gradient(fvp, g, self.cg_iters, self.cg_tol)
         hinv_b, info_b = conjugate_gradient(fvp, b, self.cg_iters, self.cg_tol)
         h_hinv_g, h_hinv_b = fvp(hinv_g), fvp(hinv_b)

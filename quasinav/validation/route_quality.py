@@ -29,6 +29,7 @@ from tensordict import TensorDict, TensorDictBase
 
 from quasinav.agent.networks import QuasimetricModel
 from quasinav.agent.quasimetric_update import QuasimetricUpdate
+from quasinav.agent.segments import episode_ids, future_segments
 from quasinav.costs import EnergyConfig
 from quasinav.envs import TwinTerrainEnv
 from quasinav.objectives.quasimetric_cost import cost_loss_calibration
@@ -95,28 +96,17 @@ def training_batch(rollout: TensorDictBase, scenarios, inputs: str, *, max_segme
     episode's end), and
     ``step_length`` (m). ``qm_state`` is :class:`QuasimetricState` of ``inputs`` on ``scenarios``.
     """
-    if max_segment < 1:
-        raise ValueError(f"max_segment must be >= 1, got {max_segment}")
     n, t = rollout.batch_size
     state = QuasimetricState(scenarios, inputs)
     maps = rollout["map_id"]
     position, next_position = rollout["pose"][..., :3], rollout["next", "pose"][..., :3]
-    done = rollout["next", "done"].reshape(n, t)
-    episode = torch.cumsum(torch.cat([torch.zeros(n, 1, dtype=torch.long), done[:, :-1].long()], 1), 1)
-    steps = torch.arange(t).expand(n, t)
-    k = torch.randint(1, max_segment + 1, (n, t), generator=torch.Generator().manual_seed(seed))
-    last = (steps + k - 1).clamp(max=t - 1)  # the segment's last step; shortened to stay in its episode
-    while (cut := episode.gather(1, last) != episode).any():
-        last = torch.where(cut, last - 1, last)
-    following = (steps + 1).clamp(max=t - 1)
+    episode = episode_ids(rollout["next", "done"].reshape(n, t))
+    following = (torch.arange(t).expand(n, t) + 1).clamp(max=t - 1)
     next_action = torch.where((episode.gather(1, following) == episode)[..., None],
                               rollout["action"].gather(1, following[..., None].expand(n, t, 2)), rollout["action"])
-    future = {"qm_state": state(next_position.gather(1, last[..., None].expand(n, t, 3)), maps),
-              "steps": last - steps + 1}
-    for key in ("energy", "cost"):
-        step = rollout["next", key].reshape(n, t)
-        total = torch.cumsum(step, 1)
-        future[key] = (total.gather(1, last) - total + step)[..., None]
+    future = future_segments(next_position, {key: rollout["next", key] for key in ("energy", "cost")}, episode,
+                             max_segment=max_segment, generator=torch.Generator().manual_seed(seed))
+    future["qm_state"] = state(future["qm_state"], maps)
     batch = TensorDict({
         "qm_state": state(position, maps), "action": rollout["action"],
         "next": {"qm_state": state(next_position, maps), "energy": rollout["next", "energy"],

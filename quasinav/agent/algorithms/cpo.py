@@ -28,22 +28,23 @@ class CPOActorUpdate(ActorUpdate):
         target_kl: the trust region's KL radius.
         gamma, gae_lambda: the GAE settings of both advantages.
         tightener: a :class:`~quasinav.safe.ConstraintTightener` for ``cost_limit``.
+        fvp_subsample: the Fisher-vector products' stride over the batch (:class:`~quasinav.safe.CPOStep`).
     """
 
     def __init__(self, actor, critic, cost_critic, *, target_kl: float, gamma: float, gae_lambda: float,
-                 tightener):
+                 tightener, fvp_subsample: int = 1):
         loss = CPOLoss(actor, critic, cost_critic)
         loss.set_keys(cost="unsafe")
         loss.make_value_estimator(gamma=gamma, lmbda=gae_lambda)
         super().__init__(loss)
-        self.cpo_step = CPOStep(actor.parameters(), target_kl=target_kl)
+        self.cpo_step = CPOStep(actor.parameters(), target_kl=target_kl, fvp_subsample=fvp_subsample)
         self.tightener = tightener
 
     @classmethod
     def from_config(cls, actor, critic, cost_critic, algo, tightening) -> CPOActorUpdate:
         tightener = make_tightener(tightening.kind, algo.cost_limit, tightening)
         return cls(actor, critic, cost_critic, target_kl=algo.target_kl, gamma=algo.gamma,
-                   gae_lambda=algo.gae_lambda, tightener=tightener)
+                   gae_lambda=algo.gae_lambda, tightener=tightener, fvp_subsample=algo.fvp_subsample)
 
     def estimate_advantages(self, batch: TensorDictBase) -> None:
         self.loss.estimate_advantages(batch)

@@ -1,0 +1,4 @@
+- scenario=undulating
+- algo=qrl
+- experiment=baselines
+- eval.episodes=10

@@ -1,0 +1,4 @@
+- scenario=hill
+- algo=qrl
+- experiment=baselines
+- eval.episodes=10

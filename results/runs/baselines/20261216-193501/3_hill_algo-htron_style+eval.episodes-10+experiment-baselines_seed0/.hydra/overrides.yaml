@@ -1,0 +1,4 @@
+- scenario=hill
+- algo=htron_style
+- experiment=baselines
+- eval.episodes=10

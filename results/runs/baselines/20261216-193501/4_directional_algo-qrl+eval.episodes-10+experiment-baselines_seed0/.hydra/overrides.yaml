@@ -1,0 +1,4 @@
+- scenario=directional
+- algo=qrl
+- experiment=baselines
+- eval.episodes=10

@@ -1,0 +1,4 @@
+- scenario=directional
+- algo=htron_style
+- experiment=baselines
+- eval.episodes=10

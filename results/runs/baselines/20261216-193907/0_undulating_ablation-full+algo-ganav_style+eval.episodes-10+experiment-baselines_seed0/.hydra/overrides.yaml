@@ -1,0 +1,5 @@
+- scenario=undulating
+- algo=ganav_style
+- experiment=baselines
+- ablation=full
+- eval.episodes=10

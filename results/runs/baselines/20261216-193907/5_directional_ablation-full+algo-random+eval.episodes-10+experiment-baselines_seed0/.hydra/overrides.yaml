@@ -1,0 +1,5 @@
+- scenario=directional
+- algo=random
+- experiment=baselines
+- ablation=full
+- eval.episodes=10

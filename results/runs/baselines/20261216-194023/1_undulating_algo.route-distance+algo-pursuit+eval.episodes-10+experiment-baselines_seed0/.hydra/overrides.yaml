@@ -1,0 +1,5 @@
+- scenario=undulating
+- algo=pursuit
+- experiment=baselines
+- algo.route=distance
+- eval.episodes=10

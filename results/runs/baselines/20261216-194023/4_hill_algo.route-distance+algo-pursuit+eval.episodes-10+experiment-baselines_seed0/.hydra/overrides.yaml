@@ -1,0 +1,5 @@
+- scenario=hill
+- algo=pursuit
+- experiment=baselines
+- algo.route=distance
+- eval.episodes=10

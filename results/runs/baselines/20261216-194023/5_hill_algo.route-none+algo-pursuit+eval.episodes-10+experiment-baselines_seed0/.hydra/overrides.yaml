@@ -1,0 +1,5 @@
+- scenario=hill
+- algo=pursuit
+- experiment=baselines
+- algo.route=none
+- eval.episodes=10

@@ -1,0 +1,5 @@
+- scenario=directional
+- algo=pursuit
+- experiment=baselines
+- algo.route=oracle
+- eval.episodes=10

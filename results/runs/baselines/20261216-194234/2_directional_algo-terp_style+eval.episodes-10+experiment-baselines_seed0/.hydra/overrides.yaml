@@ -1,0 +1,4 @@
+- scenario=directional
+- algo=terp_style
+- experiment=baselines
+- eval.episodes=10

@@ -1,0 +1,6 @@
+- scenario=undulating
+- algo=pursuit
+- experiment=baselines
+- algo.route=oracle
+- ablation=safe_margin
+- eval.episodes=10

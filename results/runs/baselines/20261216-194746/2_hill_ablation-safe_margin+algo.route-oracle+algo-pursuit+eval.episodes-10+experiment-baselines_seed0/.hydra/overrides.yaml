@@ -1,0 +1,6 @@
+- scenario=hill
+- algo=pursuit
+- experiment=baselines
+- algo.route=oracle
+- ablation=safe_margin
+- eval.episodes=10

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=none
+- seed=0
+- experiment=binding

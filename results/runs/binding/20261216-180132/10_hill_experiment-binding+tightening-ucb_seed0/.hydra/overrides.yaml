@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=ucb
+- seed=0
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=ucb
+- seed=1
+- experiment=binding

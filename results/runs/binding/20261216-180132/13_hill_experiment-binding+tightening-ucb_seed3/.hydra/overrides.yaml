@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=ucb
+- seed=3
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=integral
+- seed=0
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=integral
+- seed=3
+- experiment=binding

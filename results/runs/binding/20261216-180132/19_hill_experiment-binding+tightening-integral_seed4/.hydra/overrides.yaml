@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=integral
+- seed=4
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=pi
+- seed=3
+- experiment=binding

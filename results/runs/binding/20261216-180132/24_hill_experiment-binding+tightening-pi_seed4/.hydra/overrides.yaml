@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=pi
+- seed=4
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=none
+- seed=0
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=none
+- seed=4
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=fixed
+- seed=0
+- experiment=binding

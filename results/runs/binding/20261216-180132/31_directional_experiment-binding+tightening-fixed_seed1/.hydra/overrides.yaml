@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=fixed
+- seed=1
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=fixed
+- seed=2
+- experiment=binding

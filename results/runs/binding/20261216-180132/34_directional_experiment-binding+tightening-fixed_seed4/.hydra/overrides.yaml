@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=fixed
+- seed=4
+- experiment=binding

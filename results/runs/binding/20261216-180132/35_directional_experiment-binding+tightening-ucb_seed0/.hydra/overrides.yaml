@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=ucb
+- seed=0
+- experiment=binding

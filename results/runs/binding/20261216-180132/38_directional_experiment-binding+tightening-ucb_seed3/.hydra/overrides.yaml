@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=ucb
+- seed=3
+- experiment=binding

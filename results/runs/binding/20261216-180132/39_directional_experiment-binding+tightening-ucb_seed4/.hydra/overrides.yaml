@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=ucb
+- seed=4
+- experiment=binding

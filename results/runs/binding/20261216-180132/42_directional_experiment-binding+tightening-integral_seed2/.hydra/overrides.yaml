@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=integral
+- seed=2
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=integral
+- seed=3
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=pi
+- seed=2
+- experiment=binding

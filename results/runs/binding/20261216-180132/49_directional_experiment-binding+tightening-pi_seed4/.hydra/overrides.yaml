@@ -1,0 +1,4 @@
+- scenario=directional
+- tightening=pi
+- seed=4
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=none
+- seed=4
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=fixed
+- seed=0
+- experiment=binding

@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=fixed
+- seed=1
+- experiment=binding

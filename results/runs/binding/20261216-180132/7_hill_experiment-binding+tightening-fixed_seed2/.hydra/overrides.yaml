@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=fixed
+- seed=2
+- experiment=binding

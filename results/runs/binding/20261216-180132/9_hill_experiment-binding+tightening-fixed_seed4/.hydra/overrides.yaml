@@ -1,0 +1,4 @@
+- scenario=hill
+- tightening=fixed
+- seed=4
+- experiment=binding

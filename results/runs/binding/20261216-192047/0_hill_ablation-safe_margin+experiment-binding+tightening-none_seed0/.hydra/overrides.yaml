@@ -1,0 +1,5 @@
+- scenario=hill
+- tightening=none
+- seed=0
+- experiment=binding
+- ablation=safe_margin

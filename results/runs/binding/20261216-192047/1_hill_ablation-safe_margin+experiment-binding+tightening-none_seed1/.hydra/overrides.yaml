@@ -1,0 +1,5 @@
+- scenario=hill
+- tightening=none
+- seed=1
+- experiment=binding
+- ablation=safe_margin

@@ -1,0 +1,5 @@
+- scenario=directional
+- tightening=none
+- seed=2
+- experiment=binding
+- ablation=safe_margin

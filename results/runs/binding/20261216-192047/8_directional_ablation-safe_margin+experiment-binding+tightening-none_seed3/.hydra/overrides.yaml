@@ -1,0 +1,5 @@
+- scenario=directional
+- tightening=none
+- seed=3
+- experiment=binding
+- ablation=safe_margin

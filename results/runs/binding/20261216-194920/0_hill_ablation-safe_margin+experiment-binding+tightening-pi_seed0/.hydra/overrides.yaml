@@ -1,0 +1,5 @@
+- scenario=hill
+- tightening=pi
+- seed=0
+- experiment=binding
+- ablation=safe_margin

@@ -1,0 +1,5 @@
+- scenario=hill
+- tightening=none
+- seed=0
+- experiment=binding
+- algo.route_margin_deg=2.5

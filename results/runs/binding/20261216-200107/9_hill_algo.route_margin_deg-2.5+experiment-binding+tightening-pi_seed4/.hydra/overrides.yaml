@@ -1,0 +1,5 @@
+- scenario=hill
+- tightening=pi
+- seed=4
+- experiment=binding
+- algo.route_margin_deg=2.5

@@ -1,0 +1,6 @@
+- experiment=demo
+- seed=1
+- algo.fvp_subsample=5
+- eval.backend=twin
+- eval.episodes=20
+- eval.workers=1

@@ -1,0 +1,6 @@
+- experiment=demo
+- seed=3
+- algo.fvp_subsample=1
+- eval.backend=twin
+- eval.episodes=20
+- eval.workers=1
