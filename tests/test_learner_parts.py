@@ -149,4 +149,4 @@ def test_segment_fit_in_the_loop_trains_on_segments_of_each_collected_episode():
 def test_a_local_frame_quasimetric_needs_the_segment_loss():
     with pytest.raises(ValueError, match="quasimetric.frame=local .* needs quasimetric.loss=segment, got "
                                          "quasimetric.loss=cost"):
-        compose_config("train", [*SMOKE, "quasimetric.frame=local"])
+        compose_config("train", [*SMOKE, "quasimetric.loss=cost"])  # QuasiNav's frame is local

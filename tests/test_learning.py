@@ -1,12 +1,13 @@
 """The main job's agent against a uniformly random policy on the hill, on a reduced budget (slow, ~2-3 min).
 
 The budget: conf/experiment/demo.yaml (15 iterations of 32 twin envs, evaluated in PyBullet) cut to 3
-iterations of 16 envs and evaluated in the twin, on the same 10 held-out hill episodes for both policies.
-Measured on one torch thread (torch 2.13 CPU, 2-core VM under load, 144 s): the agent reaches the goal
-within the safety limit in 10 of 10 episodes, the random policy in 0 of 10. The random policy drives off or
-stalls. After 0 (untrained), 1, 4 and 15 (of 32 envs) iterations the agent scored 9 of 10: its success
-comes from its pure-pursuit prior along the planned safe route, so this test guards the train -> evaluate
--> compare pipeline and the prior, not what the updates add.
+iterations and evaluated in the twin, on the same 10 held-out hill episodes for both policies. Measured on one
+torch thread (torch 2.13 CPU, 2-core VM, 68 s): the agent reaches the goal within the safety limit in 10 of 10
+episodes (training success 59%, 88%, 94% by iteration), the random policy in 0 of 10, which drives off or stalls.
+At 16 envs it fails: the terrain-aware quasimetric's 200 minibatches on the first ~8k transitions give routes
+that lose the goal (training success 69%, 0%, 6%), so the test keeps the main job's 32 envs. Most of the success
+comes from the pure-pursuit prior along the planned safe route: this test guards the train -> evaluate ->
+compare pipeline, the prior and the planner, not what the updates add.
 
 Margin: a gap of at least 0.5 (5 of 10 episodes). At a per-episode success of 0.9 (the lowest measured)
 the agent scores 5 or more of 10 with probability 1 - 1.5e-4; a smaller gap means it no longer reliably
@@ -19,7 +20,7 @@ import pytest
 
 from quasinav.cli.demo import main
 
-BUDGET = ["iterations=3", "env.num_envs=16", "eval.episodes=10", "eval.backend=twin"]
+BUDGET = ["iterations=3", "eval.episodes=10", "eval.backend=twin"]
 
 
 @pytest.mark.slow

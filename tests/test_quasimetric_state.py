@@ -157,10 +157,12 @@ def test_features_and_route_weights_use_the_models_frame(directional):
 
 
 def test_config_selects_the_inputs_and_training_runs_on_them():
-    assert compose_config("train").quasimetric.inputs.name == "position"  # the main job's inputs, for now
+    assert compose_config("train").quasimetric.inputs.name == "terrain"  # QuasiNav's (conf/algo/quasinav.yaml)
+    assert compose_config("train", ["algo=cpo"]).quasimetric.inputs.name == "position"  # the schema's default
     with pytest.raises(ConfigCompositionException, match="quasimetric.inputs"):
         compose_config("train", ["quasimetric.inputs=soil"])
-    env, learner = build(compose_config("train", ["experiment=smoke", "logger=none", "quasimetric.inputs=terrain"]))
+    env, learner = build(compose_config("train", ["experiment=smoke", "logger=none", "quasimetric.inputs=terrain",
+                                                  "quasimetric.frame=world", "quasimetric.loss=cost"]))
     size = qm_state_size("terrain")
     assert learner.quasimetric.embedding.state_encoder[0].in_features == size
     assert env.observation_spec["qm_goal"].shape[-1] == size and learner.guidance.graphs[0].states.shape[-1] == size

@@ -209,3 +209,15 @@ def test_route_cost_spearman_ranks_against_the_energy_cost_to_go(flat, hill):
     hill_distance = RouteGuidance([hill], "distance")
     _plan(hill_distance, hill.goal)
     assert 0.0 < route_cost_spearman(hill_distance, hill) < 0.999
+
+
+def test_local_frame_edge_weights_are_the_models_distances_along_each_edge(hill):
+    """Each edge weighed in its source's frame: the same as QuasimetricModel.distance(source, destination)."""
+    torch.manual_seed(0)
+    model = QuasimetricModel("iqe", 16, 4, 32, inputs="terrain", frame="local")
+    guide = RouteGuidance([hill], "learned", model)
+    g = guide.graphs[0]
+    with torch.no_grad():
+        direct = model.distance(g.states[g.src], g.states[g.dst]).double().numpy()
+    direct = direct * (g.lengths.sum() / direct.sum())
+    np.testing.assert_allclose(guide.edge_weights(0), direct, rtol=1e-5)

@@ -32,13 +32,15 @@ def test_smoke_training_of_each_algorithm(algo, tmp_path):
     metrics = read_metrics(tmp_path / "metrics.csv")
     assert len(metrics["train/episode_return"]) == 2
     assert ("cpo/case" in metrics) == (algo in ("quasinav", "cpo"))
-    assert ("quasimetric/loss_push" in metrics) == (algo == "quasinav")
+    assert ("quasimetric/loss_segment" in metrics) == (algo == "quasinav")  # its segment fit (conf/algo/quasinav.yaml)
     assert (tmp_path / "eval.json").exists() and (tmp_path / "checkpoints" / "latest.pt").exists()
     assert set(out["eval"]["metrics"]) >= {"success_rate", "energy_per_straight_m", "violation_rate"}
 
 
 def test_contrastive_embedding_loss_and_other_heads_train(tmp_path):
-    for k, extra in enumerate([["quasimetric.loss=contrastive", "quasimetric=asym_norm"], ["quasimetric=sum"]]):
+    world = ["quasimetric.frame=world"]  # the losses that compare random pairs
+    for k, extra in enumerate([[*world, "quasimetric.loss=contrastive", "quasimetric=asym_norm"], ["quasimetric=sum"],
+                               [*world, "quasimetric.loss=cost"]]):
         out = run(compose_config("train", [*SMOKE, "iterations=1", *extra]), tmp_path / str(k))
         assert out["status"] == "completed"
 

@@ -53,7 +53,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from quasinav.planning import build_cost_graph
 from quasinav.planning.class_cost import class_edge_costs
-from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState
+from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState, local_frame
 
 __all__ = ["RouteGuidance", "ROUTE_MODES"]
 
@@ -148,9 +148,12 @@ class RouteGuidance(TensorDictModuleBase):
         elif self.quasimetric.frame == "world":
             z = self.quasimetric.embedding.embed_state(g.states)  # each node once
             raw = self.quasimetric.head.edges(z, torch.from_numpy(g.src), torch.from_numpy(g.dst)).double().numpy()
-        else:  # each edge in its source's frame
-            raw = torch.cat([self.quasimetric.distance(g.states[a], g.states[b]) for a, b in
-                             zip(np.array_split(g.src, _CHUNKS), np.array_split(g.dst, _CHUNKS))]).double().numpy()
+        else:  # each edge in its source's frame; a source in its own frame depends on the node alone
+            embed = self.quasimetric.embedding.embed_state
+            z_src = embed(local_frame(g.states, g.states))
+            raw = torch.cat([self.quasimetric.head(z_src[a], embed(local_frame(g.states[b], g.states[a])))
+                             for a, b in zip(np.array_split(g.src, _CHUNKS), np.array_split(g.dst, _CHUNKS))])
+            raw = raw.double().numpy()
         return raw * (g.lengths.sum() / max(raw.sum(), 1e-12))
 
     def _field(self, k: int, goal: tuple[float, float], reversed_graph: csr_matrix):

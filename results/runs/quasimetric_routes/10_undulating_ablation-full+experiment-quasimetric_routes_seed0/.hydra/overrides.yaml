@@ -1,0 +1,4 @@
+- scenario=undulating
+- ablation=full
+- seed=0
+- experiment=quasimetric_routes

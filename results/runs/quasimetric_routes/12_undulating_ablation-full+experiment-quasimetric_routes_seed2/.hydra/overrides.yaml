@@ -1,0 +1,4 @@
+- scenario=undulating
+- ablation=full
+- seed=2
+- experiment=quasimetric_routes

@@ -1,0 +1,4 @@
+- scenario=undulating
+- ablation=full
+- seed=4
+- experiment=quasimetric_routes

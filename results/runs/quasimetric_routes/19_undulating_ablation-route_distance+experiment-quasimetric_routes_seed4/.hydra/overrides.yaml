@@ -1,0 +1,4 @@
+- scenario=undulating
+- ablation=route_distance
+- seed=4
+- experiment=quasimetric_routes

@@ -1,0 +1,4 @@
+- scenario=directional
+- ablation=full
+- seed=4
+- experiment=quasimetric_routes

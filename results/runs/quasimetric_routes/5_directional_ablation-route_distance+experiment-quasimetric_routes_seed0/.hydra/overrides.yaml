@@ -1,0 +1,4 @@
+- scenario=directional
+- ablation=route_distance
+- seed=0
+- experiment=quasimetric_routes

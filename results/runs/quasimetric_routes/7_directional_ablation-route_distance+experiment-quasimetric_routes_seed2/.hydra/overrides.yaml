@@ -1,0 +1,4 @@
+- scenario=directional
+- ablation=route_distance
+- seed=2
+- experiment=quasimetric_routes

@@ -1,0 +1,4 @@
+- scenario=directional
+- ablation=route_distance
+- seed=3
+- experiment=quasimetric_routes

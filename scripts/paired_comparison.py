@@ -1,0 +1,117 @@
+"""Paired held-out comparison of one variant against others, per scenario: each metric's ``a - b`` on the same
+episodes, mean over seeds with a 95% t-interval over seeds and a two-level bootstrap (seeds, then episodes).
+
+    python scripts/paired_comparison.py --in results/runs/quasimetric_routes --key ablation --a full \
+        --b route_distance --out results/quasimetric_routes/in_loop.md
+    python scripts/paired_comparison.py --in results/runs/table1 --key algo.name --a quasinav --b qrl ppo_lag
+
+Runs are told apart by one config key (``--key``, as the flattened ``config.yaml`` names it); every other
+setting of the compared runs should match (it is listed when it does not). Last line:
+``<metric>_difference_<worst scenario>: <mean>`` for the energy ratio, where the worst scenario is the one
+where ``a`` gains least against its first ``--b``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from quasinav.analysis.aggregate import load_runs
+from quasinav.analysis.confidence import mean_ci
+from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference
+from quasinav.analysis.reports import machine_description, write_report
+
+HEADLINE = "oracle_energy_ratio"
+
+
+def _cell(mean: float, half: float, digits: int) -> str:
+    if math.isnan(mean):
+        return "n/a"
+    return f"{mean:+.{digits}f} ± {half:.{digits}f}" if not math.isnan(half) else f"{mean:+.{digits}f}"
+
+
+def _level(values, digits: int) -> str:
+    m, h, n = mean_ci(values)
+    return "n/a" if n == 0 else (f"{m:.{digits}f} ± {h:.{digits}f}" if n > 1 else f"{m:.{digits}f}")
+
+
+def _seed_means(episodes: dict, metric: str, scale: float) -> list[float]:
+    out = []
+    for eps in episodes.values():
+        v = np.array([np.nan if e.get(metric) is None else float(e[metric]) for e in eps])
+        out.append(scale * float(np.nanmean(v)) if np.isfinite(v).any() else math.nan)
+    return out
+
+
+def _differing_settings(runs, key: str) -> list[str]:
+    """Config keys (other than ``key``, the seed and run bookkeeping) whose values differ between ``runs``."""
+    ignore = {key, "seed", "resume", "run_dir", "experiment"}
+    keys = set().union(*(r["config"] for r in runs)) - ignore
+    return sorted(k for k in keys if len({str(r["config"].get(k)) for r in runs}) > 1 and not k.startswith("hydra"))
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--in", dest="inputs", type=Path, required=True, help="runs (or sweep) directory")
+    parser.add_argument("--key", required=True, help="the config key that names the variants, e.g. ablation")
+    parser.add_argument("--a", required=True, help="the variant compared")
+    parser.add_argument("--b", nargs="+", required=True, help="the variants it is compared against")
+    parser.add_argument("--out", type=Path, help="markdown report (default: print only)")
+    args = parser.parse_args(argv)
+    runs = load_runs(args.inputs)
+    values = {str(r["config"].get(args.key)) for r in runs}
+    for name in (args.a, *args.b):
+        if name not in values:
+            raise SystemExit(f"no run with {args.key}={name} below {args.inputs} (found: {', '.join(sorted(values))})")
+    command = shlex.join(["python", "scripts/paired_comparison.py", *(argv if argv is not None else sys.argv[1:])])
+    scenarios = sorted({r["config"]["scenario.name"] for r in runs})
+    compared = [r for r in runs if str(r["config"].get(args.key)) in (args.a, *args.b)]
+    lines = [f"# Paired held-out comparison: {args.key}={args.a} against {', '.join(args.b)}", "",
+             f"Command: `{command}`  ", f"Machine: {machine_description()}  ",
+             f"Runs: {len(compared)} from `{args.inputs}`; each scenario's runs of one seed evaluate on the same "
+             "held-out PyBullet episodes (checked: the same grid-optimal energies).  ",
+             f"Other settings that differ between the compared runs: "
+             f"{', '.join(_differing_settings(compared, args.key)) or 'none'}.", "",
+             "Cells: `a`, `b`: mean over seeds of each seed's episode mean ± 95% t half-width; `a - b`: the mean "
+             "over seeds of each seed's mean paired episode difference ± 95% t half-width over seeds, and the 95% "
+             "two-level bootstrap interval (seeds, then episodes; 4000 draws). The energy ratio pairs only episodes "
+             "that both reached.", ""]
+    headline = {}
+    for scenario in scenarios:
+        pick = lambda name: episodes_by_seed(  # noqa: E731
+            runs, lambda r: r["config"]["scenario.name"] == scenario and str(r["config"].get(args.key)) == name)
+        a = pick(args.a)
+        for b_name in args.b:
+            b = pick(b_name)
+            if not (set(a) & set(b)):
+                continue
+            lines += [f"## {scenario}: {args.a} - {b_name}", "",
+                      f"| metric | {args.a} | {b_name} | {args.a} - {b_name} (t) | bootstrap | seeds | pairs |",
+                      "|---|---|---|---|---|---|---|"]
+            for metric, label, scale in PAIRED_METRICS:
+                digits = 3 if scale == 1.0 and "ratio" in metric else 1
+                d = paired_difference(a, b, metric, scale)
+                lines.append(f"| {label} | {_level(_seed_means(a, metric, scale), digits)} | "
+                             f"{_level(_seed_means(b, metric, scale), digits)} | {_cell(d['mean'], d['half'], digits)}"
+                             f" | [{d['boot_lo']:+.{digits}f}, {d['boot_hi']:+.{digits}f}] | {d['seeds']} | "
+                             f"{d['episodes']} |")
+                if metric == HEADLINE and b_name == args.b[0]:
+                    headline[scenario] = d["mean"]
+            lines.append("")
+    if not headline:
+        raise SystemExit(f"no scenario has runs of both {args.a} and {args.b[0]} with common seeds")
+    if args.out is not None:
+        write_report(args.out, lines)
+    else:
+        print("\n".join(lines))
+    worst = max(headline, key=lambda s: (math.isnan(headline[s]), headline[s]))
+    print(f"{HEADLINE}_difference_{worst}: {headline[worst]:.4f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,72 @@
+"""Paired held-out comparisons (quasinav.analysis.paired) and scripts/paired_comparison.py."""
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quasinav.analysis.paired import bootstrap_interval, episodes_by_seed, paired_difference
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _ep(oracle, **metrics):
+    return dict(oracle_energy_J=oracle, **metrics)
+
+
+def test_differences_are_per_seed_means_of_episode_pairs_with_a_t_interval_over_seeds():
+    a = {0: [_ep(1, success=1.0), _ep(2, success=1.0)], 1: [_ep(3, success=0.0)], 2: [_ep(4, success=1.0)]}
+    b = {0: [_ep(1, success=0.0), _ep(2, success=1.0)], 1: [_ep(3, success=0.0)], 2: [_ep(4, success=0.0)],
+         7: [_ep(9, success=1.0)]}  # a seed only b has is left out
+    d = paired_difference(a, b, "success", scale=100.0)
+    seed_means = np.array([50.0, 0.0, 100.0])
+    assert d["seeds"] == 3 and d["episodes"] == 4
+    assert d["mean"] == pytest.approx(seed_means.mean())
+    assert d["half"] == pytest.approx(4.302653 * seed_means.std(ddof=1) / math.sqrt(3), rel=1e-5)  # t(0.975, 2)
+    assert d["boot_lo"] >= 0.0 and d["boot_hi"] <= 100.0 and d["boot_lo"] < d["mean"] < d["boot_hi"]
+
+
+def test_only_episodes_both_sides_have_enter_a_metric():
+    a = {0: [_ep(1, oracle_energy_ratio=1.1), _ep(2, oracle_energy_ratio=None), _ep(3, oracle_energy_ratio=1.0)]}
+    b = {0: [_ep(1, oracle_energy_ratio=1.3), _ep(2, oracle_energy_ratio=1.2), _ep(3, oracle_energy_ratio=None)]}
+    d = paired_difference(a, b, "oracle_energy_ratio")
+    assert d["episodes"] == 1 and d["mean"] == pytest.approx(-0.2)
+    assert math.isnan(d["half"])  # one seed: no interval
+
+
+def test_episodes_of_different_terrains_are_refused():
+    a = {0: [_ep(1.0, success=1.0)]}
+    with pytest.raises(ValueError, match="not the same terrains"):
+        paired_difference(a, {0: [_ep(1.5, success=1.0)]}, "success")
+    with pytest.raises(ValueError, match="not the same terrains"):
+        paired_difference(a, {0: [_ep(1.0, success=1.0)] * 2}, "success")
+
+
+def test_bootstrap_is_seeded_and_covers_the_seed_means():
+    groups = {0: np.array([0.0, 1.0, 2.0]), 1: np.array([5.0, 6.0])}
+    assert bootstrap_interval(groups) == bootstrap_interval(groups)
+    lo, hi = bootstrap_interval(groups)
+    assert 0.0 <= lo < 3.25 < hi <= 6.0
+
+
+def test_two_runs_of_one_seed_are_refused():
+    runs = [dict(config={"seed": 0}, per_episode=[], run_dir=f"r{k}") for k in range(2)]
+    with pytest.raises(ValueError, match="two runs of seed 0"):
+        episodes_by_seed(runs, lambda r: True)
+
+
+def test_script_compares_the_archived_runs(capsys):
+    spec = importlib.util.spec_from_file_location("paired_comparison", ROOT / "scripts" / "paired_comparison.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    script.main(["--in", str(ROOT / "results" / "runs" / "fvp_check"), "--key", "algo.fvp_subsample", "--a", "5",
+                 "--b", "1"])
+    out = capsys.readouterr().out.strip().splitlines()
+    assert "| success (points) |" in "\n".join(out)
+    name, value = out[-1].split(": ")
+    assert name == "oracle_energy_ratio_difference_hill" and math.isfinite(float(value))
+    with pytest.raises(SystemExit, match="no run with algo.fvp_subsample=7"):
+        script.main(["--in", str(ROOT / "results" / "runs" / "fvp_check"), "--key", "algo.fvp_subsample",
+                     "--a", "7", "--b", "1"])
