@@ -10,7 +10,7 @@ from quasinav.config.schema import option
 
 SCENARIOS = ("undulating", "hill", "directional")
 ALGOS = ("quasinav", "cpo", "ppo_lag", "ppo")
-ABLATIONS = ("full", "no_embedding", "no_tightening", "route_distance", "route_oracle")
+ABLATIONS = ("full", "no_embedding", "no_tightening", "route_distance", "route_oracle", "no_route", "safe_margin")
 
 
 @pytest.mark.parametrize("scenario, algo, ablation", list(itertools.product(SCENARIOS, ALGOS, ABLATIONS)))

@@ -1,5 +1,6 @@
 """The research workflow as a user runs it: sweep, resume, re-evaluate, aggregate, and what failures leave."""
 
+import csv
 import json
 
 import pytest
@@ -9,6 +10,7 @@ from omegaconf import OmegaConf
 from quasinav.cli import preflight
 from quasinav.cli.demo import main as demo_main
 from quasinav.config.compose import compose_config, compose_job_config
+from quasinav.training.provenance import git_revision
 from quasinav.training.run_logger import read_metrics
 
 SMOKE = ["experiment=smoke", "iterations=1", "eval.episodes=1"]
@@ -64,6 +66,17 @@ def test_sweep_of_two_tightening_variants_reevaluation_and_aggregate(tmp_path, r
     assert len(list(archive.rglob("eval.json"))) == 5
     again = (tmp_path / "from_archive" / "table_ablations.md").read_text()
     assert [line for line in again.splitlines() if line.startswith("| quasinav")] == rows
+    # one row per run, with what produced it: the code's revision and the run's wall time
+    assert len(list(archive.rglob("provenance.json"))) == 4
+    with open(tmp_path / "from_archive" / "runs.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [(r["tightening"], r["seed"]) for r in table] == [("none", "0"), ("none", "1"), ("ucb", "0"), ("ucb", "1")]
+    assert {r["git_sha"] for r in table} == {git_revision()}
+    assert all(float(r["wall_s"]) > 0 and r["scenario"] == "hill" and r["algo"] == "quasinav" for r in table)
+    assert table[0]["episodes"] == "3" and float(table[0]["success_rate"]) >= 0  # the latest evaluation's metrics
+    assert (tmp_path / "from_archive" / "success_vs_violation.png").stat().st_size > 0
+    methods = (tmp_path / "from_archive" / "table_methods.md").read_text()
+    assert "| Success (%) | paper's QuasiNav (reported) | 93.2 |" in methods  # the paper's hill number beside ours
 
 
 @pytest.mark.slow

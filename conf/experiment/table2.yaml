@@ -1,9 +1,31 @@
 # @package _global_
-# Paper Table II: ablations on the hill scenario, 5 seeds. quasinav-train -m experiment=table2
+# Paper Table II: QuasiNav's ablations (full, no_embedding, no_tightening) and the controls that make them
+# interpretable: route_distance (the planner without a cost model), route_oracle (privileged true-energy routes),
+# no_route (the embedding without the planner) and safe_margin (the hand-set 5 deg planner margin) x 3 scenarios
+# x 5 seeds, at Table I's budget (15 iterations x 32 envs x <= 600 steps) under the defaults: no planner margin
+# but in safe_margin, so the safety constraint can bind and the tightening ablation can show. Every run is
+# evaluated on the same 20 held-out PyBullet episodes per scenario.
+#   quasinav-train -m experiment=table2 hydra/launcher=local scenario=hill      # one scenario per chunk
+#   quasinav-aggregate --in outputs/sweeps/table2 --archive results/runs/table2 --out results/tables/table2
+#   python scripts/paired_comparison.py --in results/runs/table2 --key ablation --a full \
+#       --b no_embedding no_tightening route_distance route_oracle no_route safe_margin --out results/tables/table2_paired.md
 experiment: table2
-iterations: 200
+iterations: 15
+checkpoint_every: 5
+algo:
+  target_kl: 0.05
+env:
+  backend: twin
+  num_envs: 32
+  max_steps: 600
+eval:
+  backend: pybullet
+  episodes: 20
+  max_steps: 600
+  workers: 1  # the local launcher already runs two jobs at once on two cores
 hydra:
   sweeper:
-    params:
-      ablation: full,no_embedding,no_tightening
-      seed: range(0,5)
+    params:  # seed slowest: a chunk cut short still has every configuration at its first seeds
+      seed: 0,1,2,3,4
+      scenario: undulating,hill,directional
+      ablation: full,no_embedding,no_tightening,route_distance,route_oracle,no_route,safe_margin

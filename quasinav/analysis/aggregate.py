@@ -26,13 +26,15 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from quasinav.analysis.confidence import format_mean_ci, mean_ci
+from quasinav.analysis.paper_numbers import PAPER_NAMES, PAPER_TABLE1
 from quasinav.config.compose import RESUME_INSENSITIVE, flatten
-from quasinav.evaluation.figures import bars_figure, learning_curves_figure, save_figure
+from quasinav.evaluation.figures import bars_figure, learning_curves_figure, save_figure, success_violation_figure
 from quasinav.evaluation.records import dumps, read_json
+from quasinav.training.provenance import PROVENANCE
 from quasinav.training.run_logger import read_metrics
 
-__all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "group_runs", "write_tables", "plot_learning_curves",
-           "plot_ablation_bars"]
+__all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "group_runs", "write_tables",
+           "write_runs_csv", "run_wall_s", "plot_learning_curves", "plot_ablation_bars", "plot_success_vs_violation"]
 
 log = logging.getLogger(__name__)
 
@@ -61,7 +63,7 @@ def find_runs(root) -> list[Path]:
                   if (p.parent / "checkpoints").is_dir() or (p.parent / "metrics.csv").is_file())
 
 
-ARCHIVED = ("config.yaml", "metrics.csv", "eval.json", ".hydra/overrides.yaml")
+ARCHIVED = ("config.yaml", "metrics.csv", "eval.json", "provenance.json", ".hydra/overrides.yaml")
 
 
 def archive_runs(root, out) -> list[Path]:
@@ -121,6 +123,41 @@ def load_runs(root, evaluation: str = "latest") -> list[dict]:
     return runs
 
 
+RUN_COLUMNS = ("scenario", "algo", "ablation", "tightening", "seed", "episodes", "backend", "frames", "wall_s",
+               "git_sha", "evaluation", "run_dir")
+
+
+def run_wall_s(run: dict) -> float:
+    """A run's wall time: its ``provenance.json`` (training + evaluation) where it has one, else the training
+    iterations' logged collect and update times plus the evaluation's wall time (start-up excluded)."""
+    provenance = Path(run["run_dir"]) / PROVENANCE
+    if provenance.is_file():
+        return float(read_json(provenance)["wall_s"])
+    metrics = read_metrics(Path(run["run_dir"]) / "metrics.csv") if (Path(run["run_dir"]) / "metrics.csv").is_file() else {}
+    train = sum(v for key in ("time/collect_s", "time/update_s") for _, v in metrics.get(key, []))
+    return train + float(run.get("wall_time_s", 0.0))
+
+
+def write_runs_csv(runs, path) -> Path:
+    """One row per run (:data:`RUN_COLUMNS`, then every metric of its evaluation), sorted by scenario, algorithm,
+    ablation and seed; ``git_sha`` from its ``provenance.json`` (``unrecorded`` for runs made before it existed)."""
+    path = Path(path)
+    metrics = sorted({k for r in runs for k in r["metrics"]})
+    rows = []
+    for r in runs:
+        c = r["config"]
+        provenance = Path(r["run_dir"]) / PROVENANCE
+        sha = read_json(provenance)["git_sha"] if provenance.is_file() else "unrecorded"
+        rows.append([c[SCENARIO_KEY], c["algo.name"], c["ablation"], c.get("tightening.kind", UNSET), c["seed"],
+                     r["episodes"], r["backend"], r.get("frames", 0), f"{run_wall_s(r):.1f}", sha, r["evaluation"],
+                     r["run_dir"], *(_text(r["metrics"].get(k)) for k in metrics)])
+    rows.sort(key=lambda row: tuple(str(v) for v in row[:5]))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        csv.writer(f).writerows([[*RUN_COLUMNS, *metrics], *rows])
+    return path
+
+
 def _text(value) -> str:
     return value if isinstance(value, str) else dumps(value)
 
@@ -174,6 +211,7 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     scenarios = list(dict.fromkeys(k[0] for k in groups))
     variants = list(dict.fromkeys(k[1] for k in groups))
+    algos = list(dict.fromkeys(str(r["config"]["algo.name"]) for r in runs))
     seeds = sorted({r["config"]["seed"] for r in runs})
     frames = sorted({r.get("frames", 0) for r in runs})
     header = [
@@ -201,6 +239,14 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
                 cells.append(format_mean_ci(vals, digits=2 if scale == 1.0 and key != "energy_per_straight_m" else 1))
                 rows_csv.append([key, variant, sc, *mean_ci(vals), _evaluated(rs)])
             md.append(f"| {title} | {variant} | " + " | ".join(cells) + " |")
+        for algo in algos:  # the paper's reported number for each of its methods we ran
+            reported = PAPER_TABLE1.get(key, {}).get(algo)
+            if reported is not None:
+                md.append(f"| {title} | paper's {PAPER_NAMES[algo]} (reported) | "
+                          + " | ".join(f"{reported[sc]:.1f}" if sc in reported else "n/a" for sc in scenarios) + " |")
+    if any(a in PAPER_NAMES for a in algos):
+        md += ["", "The paper's rows are its Table I as reported (quasinav.analysis.paper_numbers), quoted beside ours, "
+               "not reproduced: its energy per metre does not say which metre (ours: per straight-line metre)."]
     paths = [out / "table_methods.md", out / "table_methods.csv"]
     paths[0].write_text("\n".join(md) + "\n")
     with open(paths[1], "w", newline="") as f:
@@ -238,6 +284,19 @@ def plot_learning_curves(runs, out: Path, key: str = "train/success_rate") -> Pa
             values = np.array([[value for _, value in c[:length]] for c in curves])
             panels.setdefault(sc, {})[variant] = (steps, values)
     return save_figure(learning_curves_figure(panels, key), out / f"curves_{key.replace('/', '_')}.png")
+
+
+def plot_success_vs_violation(runs, out: Path) -> Path:
+    """Held-out success against unsafe steps per variant (mean ± 95% CI over seeds), one panel per scenario, with
+    the cost limit the runs trained under (when they share one)."""
+    panels: dict[str, dict] = {}
+    for (sc, variant), rs in group_runs(runs).items():
+        x, dx, _ = mean_ci([100.0 * r["metrics"].get("violation_rate", np.nan) for r in rs])
+        y, dy, _ = mean_ci([100.0 * r["metrics"].get("success_rate", np.nan) for r in rs])
+        panels.setdefault(sc, {})[variant] = (x, dx, y, dy)
+    limits = {r["config"].get("algo.cost_limit") for r in runs}
+    limit = 100.0 * float(limits.pop()) if len(limits) == 1 else None
+    return save_figure(success_violation_figure(panels, limit), out / "success_vs_violation.png")
 
 
 def plot_ablation_bars(runs, out: Path) -> Path:

@@ -8,6 +8,10 @@ keys aside) and named by the settings that tell them apart; each run counts once
     quasinav-aggregate --in outputs/sweeps/tightening/20261212-101500 --out results/tightening
     quasinav-aggregate --in outputs/runs --out results/runs --eval train    # the evaluations made by training
     quasinav-aggregate --in outputs/sweeps/binding --archive results/runs/binding --out results/binding
+    quasinav-aggregate --in results/runs/table1 --out results/tables/table1 --runs-csv results/summary/runs.csv
+
+Every output folder gets runs.csv: one row per run (scenario, algo, ablation, tightening, seed, episodes, backend,
+frames, wall_s, git_sha, evaluation, run_dir, then every metric of its evaluation).
 
 --archive first copies each run's record (config, metrics, evaluations; no checkpoints) below the given folder,
 to be committed, and tabulates that copy: the tables then regenerate from the repository alone.
@@ -18,7 +22,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from quasinav.analysis.aggregate import (archive_runs, load_runs, plot_ablation_bars, plot_learning_curves,
-                                         write_tables)
+                                         plot_success_vs_violation, write_runs_csv, write_tables)
 from quasinav.cli.arguments import parser_for
 
 
@@ -30,6 +34,8 @@ def main(argv=None) -> None:
                         help="which evaluation of each run: latest, train (its own) or a re-evaluation's time stamp")
     parser.add_argument("--archive", type=Path, default=None,
                         help="copy the runs' records (no checkpoints) below this folder and tabulate the copy")
+    parser.add_argument("--runs-csv", type=Path, default=None,
+                        help="also write the one-row-per-run table here (always written as <out>/runs.csv)")
     parser.add_argument("--command", default=None, help="the sweep command to record in the tables "
                         "(default: this quasinav-aggregate command)")
     args = parser.parse_args(argv)
@@ -42,7 +48,11 @@ def main(argv=None) -> None:
         paths = write_tables(runs, args.out, command)
     except (FileNotFoundError, ValueError) as err:
         parser.exit(1, f"quasinav-aggregate: {err}\n")
-    paths += [plot_learning_curves(runs, args.out), plot_ablation_bars(runs, args.out)]
+    paths += [plot_learning_curves(runs, args.out), plot_ablation_bars(runs, args.out),
+              plot_success_vs_violation(runs, args.out),
+              write_runs_csv(runs, args.out / "runs.csv")]
+    if args.runs_csv is not None:
+        paths.append(write_runs_csv(runs, args.runs_csv))
     print((args.out / "table_ablations.md").read_text())
     for p in paths:
         print(f"wrote {p}")

@@ -141,6 +141,26 @@ def bars_figure(labels: list[str], columns: list[tuple[str, list[tuple[float, fl
     return fig
 
 
+def success_violation_figure(panels: dict[str, dict[str, tuple[float, float, float, float]]],
+                             limit: float | None) -> Figure:
+    """One panel per key of ``panels`` (a scenario), each a dict label -> (violation %, its CI half-width,
+    success %, its CI half-width): one point with error bars per method, the per-step limit dashed."""
+    fig = _new_figure((4.8 * max(len(panels), 1), 3.8))
+    for k, (name, points) in enumerate(panels.items()):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        for j, (label, (x, dx, y, dy)) in enumerate(points.items()):  # colour and marker tell the methods apart
+            ax.errorbar(x, y, xerr=0 if np.isnan(dx) else dx, yerr=0 if np.isnan(dy) else dy, capsize=3,
+                        fmt="osD^vPX*"[j // len(ROUTE_COLOURS) % 8], color=ROUTE_COLOURS[j % len(ROUTE_COLOURS)],
+                        label=label)
+        if limit is not None:
+            ax.axvline(limit, color="grey", ls="--", lw=0.8)
+        ax.set(title=f"{name}" + (" (dashed: the limit)" if limit is not None else ""),
+               xlabel="held-out unsafe steps (%)", ylabel="success (%)")
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
 def violation_figure(panels: dict[str, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]) -> Figure:
     """One panel per key of ``panels`` (a scenario), each a dict label -> (iterations, violation rate, limit):
     the rate as a line and the limit it was held to dashed, in the same colour."""

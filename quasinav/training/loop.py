@@ -26,6 +26,7 @@ from quasinav.config.schema import option
 from quasinav.evaluation.held_out import evaluate_policy
 from quasinav.terrain import make_scenario
 from quasinav.training.checkpoint import latest_checkpoint, load_checkpoint, save_checkpoint
+from quasinav.training.provenance import run_provenance
 from quasinav.training.run_logger import RunLogger
 
 __all__ = ["run", "build", "evaluate_learner", "RESUME_INSENSITIVE"]
@@ -123,7 +124,7 @@ def run(cfg, out_dir) -> dict:
     if not learner.learns:
         log.info("algo.name=%s does not learn: no training iterations, straight to evaluation", option(cfg.algo.name))
     iterations = cfg.iterations if learner.learns else start
-    with RunLogger(cfg, out_dir, resume=bool(cfg.resume)) as logger, _StopFlag() as stop:
+    with run_provenance(out_dir), RunLogger(cfg, out_dir, resume=bool(cfg.resume)) as logger, _StopFlag() as stop:
         bar = tqdm(total=iterations, initial=start, desc="train", unit="it", disable=None)
         iteration = start
         if not learner.learns:
