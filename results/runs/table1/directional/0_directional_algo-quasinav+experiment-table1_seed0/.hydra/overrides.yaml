@@ -1,0 +1,4 @@
+- seed=0
+- scenario=directional
+- algo=quasinav
+- experiment=table1

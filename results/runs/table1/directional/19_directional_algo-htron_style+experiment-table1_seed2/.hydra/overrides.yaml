@@ -1,0 +1,4 @@
+- seed=2
+- scenario=directional
+- algo=htron_style
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=directional
+- algo=ganav_style
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=directional
+- algo=cpo
+- experiment=table1

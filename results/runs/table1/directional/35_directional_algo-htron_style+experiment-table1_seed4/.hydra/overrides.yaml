@@ -1,0 +1,4 @@
+- seed=4
+- scenario=directional
+- algo=htron_style
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=4
+- scenario=directional
+- algo=ppo
+- experiment=table1

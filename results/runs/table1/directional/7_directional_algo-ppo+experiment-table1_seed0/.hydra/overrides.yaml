@@ -1,0 +1,4 @@
+- seed=0
+- scenario=directional
+- algo=ppo
+- experiment=table1

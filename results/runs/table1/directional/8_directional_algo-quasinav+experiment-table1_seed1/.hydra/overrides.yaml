@@ -1,0 +1,4 @@
+- seed=1
+- scenario=directional
+- algo=quasinav
+- experiment=table1

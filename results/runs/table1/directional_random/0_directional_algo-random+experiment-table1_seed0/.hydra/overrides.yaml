@@ -1,0 +1,4 @@
+- seed=0
+- scenario=directional
+- algo=random
+- experiment=table1
