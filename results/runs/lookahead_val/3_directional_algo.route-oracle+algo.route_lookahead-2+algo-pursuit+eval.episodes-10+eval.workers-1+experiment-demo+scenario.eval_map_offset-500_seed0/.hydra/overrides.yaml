@@ -1,0 +1,8 @@
+- experiment=demo
+- algo=pursuit
+- algo.route=oracle
+- scenario=directional
+- scenario.eval_map_offset=500
+- algo.route_lookahead=2
+- eval.episodes=10
+- eval.workers=1
