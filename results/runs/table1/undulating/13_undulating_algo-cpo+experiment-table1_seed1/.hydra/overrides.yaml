@@ -1,0 +1,4 @@
+- seed=1
+- scenario=undulating
+- algo=cpo
+- experiment=table1

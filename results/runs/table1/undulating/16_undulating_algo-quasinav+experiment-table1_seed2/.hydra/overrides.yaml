@@ -1,0 +1,4 @@
+- seed=2
+- scenario=undulating
+- algo=quasinav
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=2
+- scenario=undulating
+- algo=qrl
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=0
+- scenario=undulating
+- algo=cpo
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=1
+- scenario=undulating
+- algo=qrl
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=0
+- scenario=undulating
+- algo=random
+- experiment=table1

@@ -1,0 +1,5 @@
+- seed=0
+- scenario=undulating
+- algo=pursuit
+- experiment=table1
+- algo.route=distance
