@@ -19,11 +19,9 @@ import shlex
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from quasinav.analysis.aggregate import load_runs
+from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, variant_settings
 from quasinav.analysis.confidence import mean_ci
-from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference
+from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference, seed_means
 from quasinav.analysis.reports import machine_description, write_report
 
 HEADLINE = "oracle_energy_ratio"
@@ -40,19 +38,12 @@ def _level(values, digits: int) -> str:
     return "n/a" if n == 0 else (f"{m:.{digits}f} ± {h:.{digits}f}" if n > 1 else f"{m:.{digits}f}")
 
 
-def _seed_means(episodes: dict, metric: str, scale: float) -> list[float]:
-    out = []
-    for eps in episodes.values():
-        v = np.array([np.nan if e.get(metric) is None else float(e[metric]) for e in eps])
-        out.append(scale * float(np.nanmean(v)) if np.isfinite(v).any() else math.nan)
-    return out
-
-
 def _differing_settings(runs, key: str) -> list[str]:
-    """Config keys (other than ``key``, the seed and run bookkeeping) whose values differ between ``runs``."""
-    ignore = {key, "seed", "resume", "run_dir", "experiment"}
-    keys = set().union(*(r["config"] for r in runs)) - ignore
-    return sorted(k for k in keys if len({str(r["config"].get(k)) for r in runs}) > 1 and not k.startswith("hydra"))
+    """The variant settings (:func:`~quasinav.analysis.aggregate.variant_settings`) other than ``key`` and the
+    scenario whose values differ between ``runs``."""
+    settings = [variant_settings(r) for r in runs]
+    keys = set().union(*settings) - {key, SCENARIO_KEY}
+    return sorted(k for k in keys if len({s.get(k, UNSET) for s in settings}) > 1)
 
 
 def main(argv=None) -> None:
@@ -69,7 +60,7 @@ def main(argv=None) -> None:
         if name not in values:
             raise SystemExit(f"no run with {args.key}={name} below {args.inputs} (found: {', '.join(sorted(values))})")
     command = shlex.join(["python", "scripts/paired_comparison.py", *(argv if argv is not None else sys.argv[1:])])
-    scenarios = sorted({r["config"]["scenario.name"] for r in runs})
+    scenarios = sorted({r["config"][SCENARIO_KEY] for r in runs})
     compared = [r for r in runs if str(r["config"].get(args.key)) in (args.a, *args.b)]
     lines = [f"# Paired held-out comparison: {args.key}={args.a} against {', '.join(args.b)}", "",
              f"Command: `{command}`  ", f"Machine: {machine_description()}  ",
@@ -84,7 +75,7 @@ def main(argv=None) -> None:
     headline = {}
     for scenario in scenarios:
         pick = lambda name: episodes_by_seed(  # noqa: E731
-            runs, lambda r: r["config"]["scenario.name"] == scenario and str(r["config"].get(args.key)) == name)
+            runs, lambda r: r["config"][SCENARIO_KEY] == scenario and str(r["config"].get(args.key)) == name)
         a = pick(args.a)
         for b_name in args.b:
             b = pick(b_name)
@@ -96,8 +87,8 @@ def main(argv=None) -> None:
             for metric, label, scale in PAIRED_METRICS:
                 digits = 3 if scale == 1.0 and "ratio" in metric else 1
                 d = paired_difference(a, b, metric, scale)
-                lines.append(f"| {label} | {_level(_seed_means(a, metric, scale), digits)} | "
-                             f"{_level(_seed_means(b, metric, scale), digits)} | {_cell(d['mean'], d['half'], digits)}"
+                lines.append(f"| {label} | {_level(seed_means(a, metric, scale), digits)} | "
+                             f"{_level(seed_means(b, metric, scale), digits)} | {_cell(d['mean'], d['half'], digits)}"
                              f" | [{d['boot_lo']:+.{digits}f}, {d['boot_hi']:+.{digits}f}] | {d['seeds']} | "
                              f"{d['episodes']} |")
                 if metric == HEADLINE and b_name == args.b[0]:

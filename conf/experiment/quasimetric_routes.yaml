@@ -5,7 +5,8 @@
 # Both variants of a seed evaluate on the same 20 held-out PyBullet terrains and start/goal pairs.
 #   quasinav-train -m experiment=quasimetric_routes hydra/launcher=local
 #   quasinav-aggregate --in outputs/sweeps/quasimetric_routes --archive results/runs/quasimetric_routes --out results/quasimetric_routes/in_loop
-#   python scripts/paired_routes.py --in results/runs/quasimetric_routes --out results/quasimetric_routes/in_loop.md
+#   python scripts/paired_comparison.py --in results/runs/quasimetric_routes --key ablation --a full --b route_distance \
+#       --out results/quasimetric_routes/in_loop.md
 experiment: quasimetric_routes
 iterations: 15
 checkpoint_every: 5

@@ -34,7 +34,7 @@ from quasinav.training.provenance import PROVENANCE
 from quasinav.training.run_logger import read_metrics
 
 __all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "group_runs", "write_tables",
-           "write_runs_csv", "run_wall_s", "plot_learning_curves", "plot_ablation_bars", "plot_success_vs_violation"]
+           "write_runs_csv", "run_wall_s", "variant_settings", "plot_learning_curves", "plot_ablation_bars", "plot_success_vs_violation"]
 
 log = logging.getLogger(__name__)
 
@@ -104,7 +104,8 @@ def _chosen_evaluation(run_dir: Path, evaluation: str) -> tuple[str, dict] | Non
 
 def load_runs(root, evaluation: str = "latest") -> list[dict]:
     """One record per training run below ``root``: the chosen evaluation's ``eval.json`` plus ``run_dir``,
-    ``evaluation`` (its name, see :func:`evaluations`) and ``config`` (the run's flattened ``config.yaml``).
+    ``evaluation`` (its name, see :func:`evaluations`), ``config`` (the run's flattened ``config.yaml``) and
+    ``provenance`` (its ``provenance.json``, ``None`` for runs made before it existed).
 
     ``evaluation``: ``"latest"``, ``"train"`` or a re-evaluation's time stamp (every run must have it).
     Runs without any evaluation (stopped early) are left out with a warning.
@@ -116,8 +117,10 @@ def load_runs(root, evaluation: str = "latest") -> list[dict]:
             log.warning("%s has no evaluation yet: left out", run_dir)
             continue
         name, record = chosen
+        provenance = run_dir / PROVENANCE
         runs.append(dict(record, run_dir=str(run_dir), evaluation=name,
-                         config=flatten(OmegaConf.load(run_dir / "config.yaml"))))
+                         config=flatten(OmegaConf.load(run_dir / "config.yaml")),
+                         provenance=read_json(provenance) if provenance.is_file() else None))
     if not runs:
         raise FileNotFoundError(f"no evaluated training run (config.yaml, checkpoints/, eval.json) below {root}")
     return runs
@@ -130,10 +133,10 @@ RUN_COLUMNS = ("scenario", "algo", "ablation", "tightening", "seed", "episodes",
 def run_wall_s(run: dict) -> float:
     """A run's wall time: its ``provenance.json`` (training + evaluation) where it has one, else the training
     iterations' logged collect and update times plus the evaluation's wall time (start-up excluded)."""
-    provenance = Path(run["run_dir"]) / PROVENANCE
-    if provenance.is_file():
-        return float(read_json(provenance)["wall_s"])
-    metrics = read_metrics(Path(run["run_dir"]) / "metrics.csv") if (Path(run["run_dir"]) / "metrics.csv").is_file() else {}
+    if run["provenance"] is not None:
+        return float(run["provenance"]["wall_s"])
+    path = Path(run["run_dir"]) / "metrics.csv"
+    metrics = read_metrics(path) if path.is_file() else {}
     train = sum(v for key in ("time/collect_s", "time/update_s") for _, v in metrics.get(key, []))
     return train + float(run.get("wall_time_s", 0.0))
 
@@ -146,8 +149,7 @@ def write_runs_csv(runs, path) -> Path:
     rows = []
     for r in runs:
         c = r["config"]
-        provenance = Path(r["run_dir"]) / PROVENANCE
-        sha = read_json(provenance)["git_sha"] if provenance.is_file() else "unrecorded"
+        sha = r["provenance"]["git_sha"] if r["provenance"] is not None else "unrecorded"
         rows.append([c[SCENARIO_KEY], c["algo.name"], c["ablation"], c.get("tightening.kind", UNSET), c["seed"],
                      r["episodes"], r["backend"], r.get("frames", 0), f"{run_wall_s(r):.1f}", sha, r["evaluation"],
                      r["run_dir"], *(_text(r["metrics"].get(k)) for k in metrics)])
@@ -162,7 +164,7 @@ def _text(value) -> str:
     return value if isinstance(value, str) else dumps(value)
 
 
-def _settings(run: dict) -> dict[str, str]:
+def variant_settings(run: dict) -> dict[str, str]:
     """The settings that make a variant: all of config.yaml but the seed and the resume-insensitive keys."""
     return {k: _text(v) for k, v in run["config"].items()
             if k != "seed" and k.split(".")[0] not in RESUME_INSENSITIVE}
@@ -181,7 +183,7 @@ def _distinguishing(keys: list[str], variants: set[tuple]) -> list[int]:
 def group_runs(runs) -> dict[tuple[str, str], list[dict]]:
     """``{(scenario, variant label): runs}``, the quasinav variants first; refuses two runs of one variant
     and seed (they would count as two seeds)."""
-    settings = [_settings(r) for r in runs]
+    settings = [variant_settings(r) for r in runs]
     keys = [k for k in dict.fromkeys(k for s in settings for k in s)
             if k != SCENARIO_KEY and len({s.get(k, UNSET) for s in settings}) > 1]
     variants = [tuple(s.get(k, UNSET) for k in keys) for s in settings]

@@ -27,7 +27,7 @@ import numpy as np
 
 from quasinav.analysis.confidence import mean_ci
 
-__all__ = ["PAIRED_METRICS", "episodes_by_seed", "paired_difference", "bootstrap_interval"]
+__all__ = ["PAIRED_METRICS", "episodes_by_seed", "seed_means", "paired_difference", "bootstrap_interval"]
 
 # (per-episode key, label, scale of the difference)
 PAIRED_METRICS = (
@@ -54,6 +54,15 @@ def episodes_by_seed(runs, select) -> dict[int, list[dict]]:
 def _value(episode: dict, metric: str) -> float:
     value = episode.get(metric)
     return math.nan if value is None else float(value)
+
+
+def seed_means(episodes: dict, metric: str, scale: float = 1.0) -> list[float]:
+    """Each seed's mean of ``metric`` (times ``scale``) over the episodes that have it (NaN if none does)."""
+    out = []
+    for eps in episodes.values():
+        v = np.array([_value(e, metric) for e in eps])
+        out.append(scale * float(np.nanmean(v)) if np.isfinite(v).any() else math.nan)
+    return out
 
 
 def _differences(a: dict, b: dict, metric: str, scale: float) -> dict[int, np.ndarray]:
