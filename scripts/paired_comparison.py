@@ -4,6 +4,11 @@ episodes, mean over seeds with a 95% t-interval over seeds and a two-level boots
     python scripts/paired_comparison.py --in results/runs/quasimetric_routes --key ablation --a full \
         --b route_distance --out results/quasimetric_routes/in_loop.md
     python scripts/paired_comparison.py --in results/runs/table1 --key algo.name --a quasinav --b qrl ppo_lag
+    python scripts/paired_comparison.py --in results/runs/table2 results/runs/table1 --select algo.name=quasinav \
+        --key ablation --a full --b no_embedding safe_margin
+
+Several ``--in`` folders are read together and ``--select KEY=VALUE`` keeps only the runs with that config value
+(as in ``quasinav-aggregate``).
 
 Runs are told apart by one config key (``--key``, as the flattened ``config.yaml`` names it); every other
 setting of the compared runs should match (it is listed when it does not). Last line:
@@ -19,7 +24,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, variant_settings
+from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, parse_selection, variant_settings
 from quasinav.analysis.confidence import mean_ci
 from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference, seed_means
 from quasinav.analysis.reports import machine_description, write_report
@@ -48,23 +53,30 @@ def _differing_settings(runs, key: str) -> list[str]:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--in", dest="inputs", type=Path, required=True, help="runs (or sweep) directory")
+    parser.add_argument("--in", dest="inputs", type=Path, nargs="+", required=True,
+                        help="one or more runs (or sweep) directories")
+    parser.add_argument("--select", action="append", metavar="KEY=VALUE",
+                        help="keep only runs whose config has this value, e.g. algo.name=quasinav (repeatable)")
     parser.add_argument("--key", required=True, help="the config key that names the variants, e.g. ablation")
     parser.add_argument("--a", required=True, help="the variant compared")
     parser.add_argument("--b", nargs="+", required=True, help="the variants it is compared against")
     parser.add_argument("--out", type=Path, help="markdown report (default: print only)")
     args = parser.parse_args(argv)
-    runs = load_runs(args.inputs)
+    try:
+        runs = load_runs(args.inputs, select=parse_selection(args.select))
+    except (FileNotFoundError, ValueError) as err:
+        raise SystemExit(str(err)) from err
+    inputs = ", ".join(f"`{p}`" for p in args.inputs) + "".join(f" with {s}" for s in args.select or [])
     values = {str(r["config"].get(args.key)) for r in runs}
     for name in (args.a, *args.b):
         if name not in values:
-            raise SystemExit(f"no run with {args.key}={name} below {args.inputs} (found: {', '.join(sorted(values))})")
+            raise SystemExit(f"no run with {args.key}={name} below {inputs} (found: {', '.join(sorted(values))})")
     command = shlex.join(["python", "scripts/paired_comparison.py", *(argv if argv is not None else sys.argv[1:])])
     scenarios = sorted({r["config"][SCENARIO_KEY] for r in runs})
     compared = [r for r in runs if str(r["config"].get(args.key)) in (args.a, *args.b)]
     lines = [f"# Paired held-out comparison: {args.key}={args.a} against {', '.join(args.b)}", "",
              f"Command: `{command}`  ", f"Machine: {machine_description()}  ",
-             f"Runs: {len(compared)} from `{args.inputs}`; each scenario's runs of one seed evaluate on the same "
+             f"Runs: {len(compared)} from {inputs}; each scenario's runs of one seed evaluate on the same "
              "held-out PyBullet episodes (checked: the same grid-optimal energies).  ",
              f"Other settings that differ between the compared runs: "
              f"{', '.join(_differing_settings(compared, args.key)) or 'none'}.", "",

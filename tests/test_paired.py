@@ -70,3 +70,18 @@ def test_script_compares_the_archived_runs(capsys):
     with pytest.raises(SystemExit, match="no run with algo.fvp_subsample=7"):
         script.main(["--in", str(ROOT / "results" / "runs" / "fvp_check"), "--key", "algo.fvp_subsample",
                      "--a", "7", "--b", "1"])
+
+
+def test_script_pairs_runs_of_two_sweeps_selected_by_method(capsys, tmp_path):
+    """Table II's `full` cells come from the routes sweep and its `safe_margin` cells from Table I's QuasiNav runs."""
+    spec = importlib.util.spec_from_file_location("paired_comparison", ROOT / "scripts" / "paired_comparison.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    runs = ROOT / "results" / "runs"
+    script.main(["--in", str(runs / "quasimetric_routes"), str(runs / "table1" / "directional"), "--select",
+                 "algo.name=quasinav", "--key", "ablation", "--a", "full", "--b", "safe_margin",
+                 "--out", str(tmp_path / "report.md")])
+    report = (tmp_path / "report.md").read_text()
+    assert "## directional: full - safe_margin" in report and "with algo.name=quasinav" in report
+    assert "differ between the compared runs: algo.route_margin_deg." in report  # the experiment name is no setting
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("oracle_energy_ratio_difference_directional: ")

@@ -1,6 +1,8 @@
 """Statistics, metrics.csv logging, episode metrics and the aggregation into results tables."""
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,7 +10,7 @@ from scipy import stats
 
 from omegaconf import OmegaConf
 
-from quasinav.analysis.aggregate import evaluations, group_runs, load_runs
+from quasinav.analysis.aggregate import evaluations, group_runs, load_runs, parse_selection
 from quasinav.cli.aggregate import main as aggregate_main
 from quasinav.config.compose import compose_config
 from quasinav.evaluation.records import read_json, write_json
@@ -23,6 +25,8 @@ from quasinav.planning import oracle_plan
 from quasinav.training.run_logger import RunLogger, read_metrics
 from quasinav.analysis.confidence import format_mean_ci, mean_ci
 from quasinav.terrain import make_scenario, plane_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_mean_ci_matches_scipy_interval():
@@ -187,3 +191,70 @@ def test_the_latest_evaluation_of_a_run_counts_unless_one_is_chosen(tmp_path):
     write_json(resumed / "eval.json", dict(read_json(resumed / "eval" / "20260101-000000" / "eval.json"),
                                            frames=60, episodes=9))
     assert load_runs(tmp_path / "resumed")[0]["evaluation"] == "train"
+
+
+def test_runs_of_several_sweeps_fill_one_table_and_a_selection_keeps_one_method(tmp_path):
+    """Table II reuses Table I's QuasiNav runs: another preset with the same settings is the same variant, and
+    --select keeps only the method asked for."""
+    _fake_run(tmp_path / "table2", ["experiment=table2", "ablation=no_tightening"], 0, 0.5, 100.0, 0.0)
+    _fake_run(tmp_path / "table1", ["experiment=table1", "ablation=no_tightening"], 1, 0.7, 90.0, 0.0)
+    _fake_run(tmp_path / "table1", ["experiment=table1", "ablation=no_tightening", "algo=cpo"], 0, 0.1, 99.0, 0.0)
+    both = [tmp_path / "table2", tmp_path / "table1", tmp_path / "table1"]  # a folder named twice counts once
+    assert len(load_runs(both)) == 3
+    runs = load_runs(both, select={"algo.name": "quasinav"})
+    assert sorted(r["config"]["seed"] for r in runs) == [0, 1]
+    groups = group_runs(runs)
+    assert list(groups) == [("hill", "quasinav")] and len(groups["hill", "quasinav"]) == 2
+    with pytest.raises(FileNotFoundError, match="with algo.name=ppo"):
+        load_runs(both, select={"algo.name": "ppo"})
+    aggregate_main(["--in", str(tmp_path / "table2"), str(tmp_path / "table1"), "--select", "algo.name=quasinav",
+                    "--out", str(tmp_path / "results")])
+    assert "(n=2)" in (tmp_path / "results" / "table_ablations.md").read_text()
+
+
+def test_bad_selection_and_archiving_several_sweeps_are_refused(tmp_path, capsys):
+    assert parse_selection(["algo.name=cpo", "seed=2"]) == {"algo.name": "cpo", "seed": "2"}
+    with pytest.raises(ValueError, match="'algo.name': expected KEY=VALUE"):
+        parse_selection(["algo.name"])
+    _fake_run(tmp_path / "a", [], 0, 0.5, 100.0, 0.0)
+    _fake_run(tmp_path / "b", [], 1, 0.5, 100.0, 0.0)
+    out = ["--out", str(tmp_path / "out")]
+    with pytest.raises(SystemExit):
+        aggregate_main(["--in", str(tmp_path / "a"), *out, "--select", "algo.name="])
+    assert "'algo.name=': expected KEY=VALUE" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        aggregate_main(["--in", str(tmp_path / "a"), str(tmp_path / "b"), *out, "--archive", str(tmp_path / "arch")])
+    assert "give a single --in" in capsys.readouterr().err
+    assert not (tmp_path / "arch").exists() and not (tmp_path / "out").exists()
+
+
+def _trajectory_script():
+    spec = importlib.util.spec_from_file_location("trajectory_figure", ROOT / "scripts" / "trajectory_figure.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    return script
+
+
+def _recorded_episode(run, positions, energy=500.0):
+    write_json(run / "episodes" / "0.json", dict(index=0, row=dict(energy_J=energy, success=1.0, oracle_energy_J=400.0),
+                                                  positions=positions, oracle_waypoints=[[0.0, 0.0], [5.0, 5.0]]))
+
+
+def test_trajectory_figure_draws_each_methods_recorded_episode_and_refuses_mismatched_episodes(tmp_path, capsys):
+    script = _trajectory_script()
+    for kind in ("none", "ucb"):
+        for seed in (0, 1):
+            run = _fake_run(tmp_path / "sweep", [f"tightening={kind}"], seed, 0.5, 100.0, 0.0)
+            _recorded_episode(run, [[0.0, 0.0], [1.0, 2.0 + seed]])
+    out = tmp_path / "fig4.png"
+    script.main(["--in", str(tmp_path / "sweep"), "--seed", "1", "--out", str(out)])
+    assert out.stat().st_size > 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "trajectory_figure_methods: 2"
+    with pytest.raises(SystemExit, match="1.json not found"):
+        script.main(["--in", str(tmp_path / "sweep"), "--episode", "1", "--out", str(out)])
+    with pytest.raises(SystemExit, match="no run of seed 7"):
+        script.main(["--in", str(tmp_path / "sweep"), "--seed", "7", "--out", str(out)])
+    other = _fake_run(tmp_path / "sweep", ["tightening=ucb", "scenario.eval_map_offset=5000"], 1, 0.5, 100.0, 0.0)
+    _recorded_episode(other, [[0.0, 0.0], [1.0, 1.0]])
+    with pytest.raises(SystemExit, match="drove another episode 0"):
+        script.main(["--in", str(tmp_path / "sweep"), "--seed", "1", "--out", str(out)])

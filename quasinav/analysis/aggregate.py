@@ -33,7 +33,8 @@ from quasinav.evaluation.records import dumps, read_json
 from quasinav.training.provenance import PROVENANCE
 from quasinav.training.run_logger import read_metrics
 
-__all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "group_runs", "write_tables",
+__all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "parse_selection", "group_runs",
+           "write_tables",
            "write_runs_csv", "run_wall_s", "variant_settings", "plot_learning_curves", "plot_ablation_bars", "plot_success_vs_violation"]
 
 log = logging.getLogger(__name__)
@@ -102,27 +103,58 @@ def _chosen_evaluation(run_dir: Path, evaluation: str) -> tuple[str, dict] | Non
     return max(records, key=lambda item: (item[1].get("frames", 0), list(found).index(item[0])), default=None)
 
 
-def load_runs(root, evaluation: str = "latest") -> list[dict]:
-    """One record per training run below ``root``: the chosen evaluation's ``eval.json`` plus ``run_dir``,
-    ``evaluation`` (its name, see :func:`evaluations`), ``config`` (the run's flattened ``config.yaml``) and
-    ``provenance`` (its ``provenance.json``, ``None`` for runs made before it existed).
+def parse_selection(items) -> dict[str, str]:
+    """``["algo.name=quasinav", ...]`` -> ``{"algo.name": "quasinav", ...}`` (the ``--select`` options)."""
+    selection = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not (sep and key and value):
+            raise ValueError(f"--select {item!r}: expected KEY=VALUE, e.g. algo.name=quasinav")
+        selection[key] = value
+    return selection
+
+
+def _runs_once(roots) -> list[Path]:
+    """The runs below each of ``roots`` in order, each once (folders may overlap), as the roots name them."""
+    seen, run_dirs = set(), []
+    for root in roots:
+        for run_dir in find_runs(root):
+            if run_dir.resolve() not in seen:
+                seen.add(run_dir.resolve())
+                run_dirs.append(run_dir)
+    return run_dirs
+
+
+def load_runs(roots, evaluation: str = "latest", select: dict[str, str] | None = None) -> list[dict]:
+    """One record per training run below ``roots`` (a folder or several): the chosen evaluation's ``eval.json``
+    plus ``run_dir``, ``evaluation`` (its name, see :func:`evaluations`), ``config`` (the run's flattened
+    ``config.yaml``) and ``provenance`` (its ``provenance.json``, ``None`` for runs made before it existed).
 
     ``evaluation``: ``"latest"``, ``"train"`` or a re-evaluation's time stamp (every run must have it).
-    Runs without any evaluation (stopped early) are left out with a warning.
+    ``select``: keep only the runs whose flattened config has these values, e.g. ``{"algo.name": "quasinav"}``
+    (to reuse one method's runs of another sweep). Runs without any evaluation (stopped early) are left out with
+    a warning.
+
+    >>> load_runs(["results/runs/table2", "results/runs/table1"], select={"algo.name": "quasinav"})  # doctest: +SKIP
     """
+    roots = [roots] if isinstance(roots, (str, os.PathLike)) else list(roots)
+    select = select or {}
     runs = []
-    for run_dir in find_runs(root):
+    for run_dir in _runs_once(roots):
+        config = flatten(OmegaConf.load(run_dir / "config.yaml"))
+        if any(_text(config.get(key, UNSET)) != value for key, value in select.items()):
+            continue
         chosen = _chosen_evaluation(run_dir, evaluation)
         if chosen is None:
             log.warning("%s has no evaluation yet: left out", run_dir)
             continue
         name, record = chosen
         provenance = run_dir / PROVENANCE
-        runs.append(dict(record, run_dir=str(run_dir), evaluation=name,
-                         config=flatten(OmegaConf.load(run_dir / "config.yaml")),
+        runs.append(dict(record, run_dir=str(run_dir), evaluation=name, config=config,
                          provenance=read_json(provenance) if provenance.is_file() else None))
     if not runs:
-        raise FileNotFoundError(f"no evaluated training run (config.yaml, checkpoints/, eval.json) below {root}")
+        where = ", ".join(str(r) for r in roots) + "".join(f" with {k}={v}" for k, v in select.items())
+        raise FileNotFoundError(f"no evaluated training run (config.yaml, checkpoints/, eval.json) below {where}")
     return runs
 
 
@@ -164,10 +196,16 @@ def _text(value) -> str:
     return value if isinstance(value, str) else dumps(value)
 
 
+# a run's replicate and the name of the preset that launched it: neither makes a variant (a preset's settings do)
+LABEL_KEYS = ("seed", "experiment")
+
+
 def variant_settings(run: dict) -> dict[str, str]:
-    """The settings that make a variant: all of config.yaml but the seed and the resume-insensitive keys."""
+    """The settings that make a variant: all of config.yaml but :data:`LABEL_KEYS` and the resume-insensitive
+    keys. Runs of two presets with the same settings are one variant, so one sweep's runs can serve another's
+    table."""
     return {k: _text(v) for k, v in run["config"].items()
-            if k != "seed" and k.split(".")[0] not in RESUME_INSENSITIVE}
+            if k not in LABEL_KEYS and k.split(".")[0] not in RESUME_INSENSITIVE}
 
 
 def _distinguishing(keys: list[str], variants: set[tuple]) -> list[int]:

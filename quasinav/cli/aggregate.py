@@ -9,6 +9,11 @@ keys aside) and named by the settings that tell them apart; each run counts once
     quasinav-aggregate --in outputs/runs --out results/runs --eval train    # the evaluations made by training
     quasinav-aggregate --in outputs/sweeps/binding --archive results/runs/binding --out results/binding
     quasinav-aggregate --in results/runs/table1 --out results/tables/table1 --runs-csv results/summary/runs.csv
+    quasinav-aggregate --in results/runs/table2 results/runs/table1 --select algo.name=quasinav --out results/tables/table2
+
+Several --in folders are tabulated together; --select KEY=VALUE (repeatable) keeps only the runs whose config has
+that value, so one method's runs of another sweep can fill a table's cells (runs of different presets with the same
+settings are one variant: the preset's name, `experiment`, does not make a variant).
 
 Every output folder gets runs.csv: one row per run (scenario, algo, ablation, tightening, seed, episodes, backend,
 frames, wall_s, git_sha, evaluation, run_dir, then every metric of its evaluation).
@@ -19,16 +24,22 @@ to be committed, and tabulates that copy: the tables then regenerate from the re
 
 from __future__ import annotations
 
+import shlex
+import sys
 from pathlib import Path
 
-from quasinav.analysis.aggregate import (archive_runs, load_runs, plot_ablation_bars, plot_learning_curves,
-                                         plot_success_vs_violation, write_runs_csv, write_tables)
+from quasinav.analysis.aggregate import (archive_runs, load_runs, parse_selection, plot_ablation_bars,
+                                         plot_learning_curves, plot_success_vs_violation, write_runs_csv,
+                                         write_tables)
 from quasinav.cli.arguments import parser_for
 
 
 def main(argv=None) -> None:
     parser = parser_for("quasinav-aggregate", __doc__)
-    parser.add_argument("--in", dest="inputs", type=Path, required=True, help="a folder of runs (searched below)")
+    parser.add_argument("--in", dest="inputs", type=Path, nargs="+", required=True,
+                        help="one or more folders of runs (searched below)")
+    parser.add_argument("--select", action="append", metavar="KEY=VALUE",
+                        help="keep only runs whose config has this value, e.g. algo.name=quasinav (repeatable)")
     parser.add_argument("--out", type=Path, required=True, help="the results folder to write")
     parser.add_argument("--eval", dest="evaluation", default="latest",
                         help="which evaluation of each run: latest, train (its own) or a re-evaluation's time stamp")
@@ -39,12 +50,19 @@ def main(argv=None) -> None:
     parser.add_argument("--command", default=None, help="the sweep command to record in the tables "
                         "(default: this quasinav-aggregate command)")
     args = parser.parse_args(argv)
-    command = args.command or f"quasinav-aggregate --in {args.inputs} --out {args.out} --eval {args.evaluation}"
-    if args.archive is not None:
-        print(f"archived {len(archive_runs(args.inputs, args.archive))} runs below {args.archive}")
-        args.inputs = args.archive
+    command = args.command or shlex.join(["quasinav-aggregate", *(argv if argv is not None else sys.argv[1:])])
     try:
-        runs = load_runs(args.inputs, args.evaluation)
+        select = parse_selection(args.select)
+    except ValueError as err:
+        parser.error(str(err))
+    if args.archive is not None:
+        if len(args.inputs) != 1 or select:
+            parser.error("--archive copies one sweep: give a single --in and no --select (tabulate several "
+                         "archives together in a second call)")
+        print(f"archived {len(archive_runs(args.inputs[0], args.archive))} runs below {args.archive}")
+        args.inputs = [args.archive]
+    try:
+        runs = load_runs(args.inputs, args.evaluation, select)
         paths = write_tables(runs, args.out, command)
     except (FileNotFoundError, ValueError) as err:
         parser.exit(1, f"quasinav-aggregate: {err}\n")

@@ -27,12 +27,13 @@ from matplotlib.patches import Circle, Patch
 from quasinav.terrain.soils import SOIL_NAMES
 
 __all__ = ["SOIL_COLOURS", "ROUTE_COLOURS", "draw_scenario", "scenario_figure", "figure_image", "save_figure",
-           "save_scenario_figure", "learning_curves_figure", "bars_figure", "violation_figure"]
+           "save_scenario_figure", "trajectories_figure", "learning_curves_figure", "bars_figure", "violation_figure"]
 
 SOIL_COLOURS = ["#6b6b6b", "#b59b6a", "#5f9e4d", "#e3cf8a", "#6b4a2f"]
 UNSAFE_COLOUR = "#d62728"
 # routes keep their colour by position: the first (the policy / trajectory) is always blue, the second orange
-ROUTE_COLOURS = ["#1f77b4", "#ff7f0e", "#9467bd", "#17becf", "#e377c2", "#8c564b", "#bcbd22", "#7f7f7f"]
+ROUTE_COLOURS = ["#1f77b4", "#ff7f0e", "#9467bd", "#17becf", "#e377c2", "#8c564b", "#bcbd22", "#7f7f7f",
+                 "#000000", "#2ca02c", "#aec7e8", "#ff9896"]
 
 
 def _new_figure(size: tuple[float, float], dpi: int = 110) -> Figure:
@@ -89,6 +90,22 @@ def scenario_figure(scenario, routes: dict | None = None, title: str | None = No
     handles = draw_scenario(ax, scenario, routes, title)
     fig.legend(handles=handles, loc="upper center", ncol=min(len(handles), 4), fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.92))
+    return fig
+
+
+def trajectories_figure(panels: dict[str, tuple[object, dict]]) -> Figure:
+    """The paper's Fig. 4 layout: one map panel per key of ``panels`` (a scenario), each ``(scenario, routes)``
+    drawn by :func:`draw_scenario` (routes: label -> (N, 2) trajectory or route), the map's legend above each."""
+    fig = _new_figure((6.0 * max(len(panels), 1), 6.8))
+    for k, (title, (scenario, routes)) in enumerate(panels.items()):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        if len(routes) > len(ROUTE_COLOURS):
+            raise ValueError(f"{title}: {len(routes)} routes, but only {len(ROUTE_COLOURS)} route colours")
+        handles = draw_scenario(ax, scenario, routes, title)
+        routes_legend = ax.get_legend()  # the routes' (draw_scenario's); the map's goes above the panel
+        ax.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.04), ncol=3, fontsize=6, frameon=False)
+        ax.add_artist(routes_legend)
+    fig.tight_layout()
     return fig
 
 
