@@ -7,7 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quasinav.analysis.paired import bootstrap_interval, episodes_by_seed, paired_difference
+from omegaconf import OmegaConf
+
+from quasinav.analysis.aggregate import load_runs
+from quasinav.analysis.paired import bootstrap_interval, episodes_by_seed, paired_difference, same_straight_line
+from quasinav.config.compose import compose_config
+from quasinav.evaluation.records import write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -85,3 +90,59 @@ def test_script_pairs_runs_of_two_sweeps_selected_by_method(capsys, tmp_path):
     assert "## directional: full - safe_margin" in report and "with algo.name=quasinav" in report
     assert "differ between the compared runs: algo.route_margin_deg." in report  # the experiment name is no setting
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("oracle_energy_ratio_difference_directional: ")
+
+
+def _load_script(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    return script
+
+
+def _driven(ratio, oracle, straight=10.0):
+    """An episode record that reached the goal at ``ratio`` x the grid-optimal ``oracle`` energy."""
+    return dict(success=1.0, oracle_energy_ratio=ratio, oracle_energy_J=oracle, energy_J=ratio * oracle,
+                energy_per_straight_m=ratio * oracle / straight)
+
+
+def _run_both_ways(root, algo, seed, forward, backward):
+    run = root / f"{algo}_seed{seed}"
+    run.mkdir(parents=True)
+    cfg = compose_config("train", [f"algo={algo}", f"seed={seed}"])
+    OmegaConf.save(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True), run / "config.yaml")
+    (run / "metrics.csv").write_text("step,key,value\n")
+    for path, episodes, reverse in ((run / "eval.json", forward, False),
+                                    (run / "eval" / "20990101-000000" / "eval.json", backward, True)):
+        write_json(path, dict(backend="pybullet", episodes=len(episodes), frames=30, reverse=reverse,
+                              metrics={}, per_episode=episodes))
+    return run
+
+
+def test_a_reverse_reevaluation_counts_only_where_asked_for(tmp_path):
+    _run_both_ways(tmp_path, "quasinav", 0, [_driven(1.0, 100.0)], [_driven(1.5, 80.0)])
+    assert load_runs(tmp_path)[0]["evaluation"] == "train"  # though the reverse one is newer
+    assert load_runs(tmp_path, "reverse")[0]["per_episode"][0]["oracle_energy_J"] == 80.0
+    assert same_straight_line(_driven(1.0, 100.0), _driven(1.5, 80.0))
+    assert not same_straight_line(_driven(1.0, 100.0), _driven(1.5, 80.0, straight=12.0))
+
+
+def test_asymmetry_script_pairs_each_episode_with_its_reverse(tmp_path, capsys):
+    script = _load_script("asymmetry")
+    for seed, (back_a, back_b) in enumerate([(1.4, 1.0), (1.2, 1.2)]):
+        # quasinav stays near the optimum both ways; ppo pays on the way back
+        _run_both_ways(tmp_path / "runs", "quasinav", seed, [_driven(1.0, 100.0), _driven(1.1, 50.0)],
+                       [_driven(1.0, 60.0), _driven(1.1, 90.0)])
+        _run_both_ways(tmp_path / "runs", "ppo", seed, [_driven(1.1, 100.0), _driven(1.1, 50.0)],
+                       [_driven(back_a, 60.0), _driven(back_b, 90.0)])
+    script.main(["--in", str(tmp_path / "runs"), "--out", str(tmp_path / "asym.md")])
+    report = (tmp_path / "asym.md").read_text()
+    assert "median E*(B->A) / E*(A->B) = 1.200" in report  # 60/100 and 90/50
+    ppo = next(line for line in report.splitlines() if line.startswith("| ppo |"))
+    # per seed: mean of (1.4 - 1.1, 1.0 - 1.1) = 0.1 and of (1.2 - 1.1, 1.2 - 1.1) = 0.1
+    assert "| +0.100 ± 0.000 |" in ppo and ppo.endswith("| 4 |")
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "reverse_minus_forward_ratio_quasinav_hill: 0.0000"
+    _run_both_ways(tmp_path / "bad", "ppo", 0, [_driven(1.0, 100.0)], [_driven(1.0, 100.0, straight=20.0)])
+    with pytest.raises(ValueError, match="same_straight_line fails"):
+        script.main(["--in", str(tmp_path / "bad")])
+    with pytest.raises(SystemExit, match="eval.reverse=true"):
+        script.main(["--in", str(ROOT / "results" / "runs" / "fvp_check")])

@@ -127,6 +127,22 @@ def test_held_out_episodes_are_fixed_and_disjoint_from_training_maps():
     assert min(e.seed for e in a) >= cfg.scenario.train_maps
 
 
+def test_reverse_evaluation_drives_the_same_pairs_goal_to_start_priced_by_their_own_oracle(tmp_path):
+    forward = compose_config("train", ["eval.episodes=2", "eval.backend=twin"])
+    backward = compose_config("train", ["eval.episodes=2", "eval.backend=twin", "eval.reverse=true"])
+    for a, b in zip(held_out_episodes(forward), held_out_episodes(backward)):
+        assert a.seed == b.seed and a.start == b.goal and a.goal == b.start
+    plan = lambda sc: oracle_plan(sc.terrain, sc.start, sc.goal, sc)  # noqa: E731
+    follow = lambda sc: OraclePursuitPolicy([plan(sc).waypoints])  # noqa: E731
+    there = evaluate_policy(forward, follow, tmp_path / "forward")
+    back = evaluate_policy(backward, follow, tmp_path / "backward")
+    assert back["reverse"] and not there["reverse"]
+    # the hill is asymmetric: each direction has its own optimum, and the follower stays near it both ways
+    assert all(abs(x["oracle_energy_J"] - y["oracle_energy_J"]) > 1.0
+               for x, y in zip(there["per_episode"], back["per_episode"]))
+    assert all(0.9 < row["oracle_energy_ratio"] < 1.2 for row in back["per_episode"])
+
+
 def test_build_uses_training_maps_and_policy_acts_within_bounds():
     cfg = compose_config("train", [*SMOKE])
     env, learner = build(cfg)

@@ -4,7 +4,8 @@ A training run is a directory holding ``config.yaml`` and ``checkpoints/`` (what
 ``quasinav-aggregate --in <dir> --out results/<name>`` takes every run below ``--in``. Each run counts once,
 with one of its evaluations: its own final ``eval.json`` (``"train"``) or a re-evaluation by
 ``quasinav-eval`` (``eval/<time>/eval.json``, named by its time); by default the latest, i.e. that of the
-most-trained policy and, among those, the most recent re-evaluation.
+most-trained policy and, among those, the most recent re-evaluation. A re-evaluation of the pairs driven
+backwards (``eval.reverse=true``) counts only where it is asked for (``"reverse"``).
 
 Runs are grouped by scenario and by every setting of ``config.yaml`` that differs between the runs, the
 seed and the resume-insensitive keys (:data:`~quasinav.config.compose.RESUME_INSENSITIVE`) aside, so only
@@ -94,11 +95,13 @@ def evaluations(run_dir) -> dict[str, Path]:
 
 def _chosen_evaluation(run_dir: Path, evaluation: str) -> tuple[str, dict] | None:
     found = evaluations(run_dir)
-    if evaluation != "latest":
+    if evaluation not in ("latest", "reverse"):
         if evaluation not in found:
             raise FileNotFoundError(f"{run_dir} has no evaluation {evaluation!r} (it has: {', '.join(found)})")
         return evaluation, read_json(found[evaluation])
-    records = [(name, read_json(path)) for name, path in found.items()]
+    wanted = evaluation == "reverse"  # "latest" takes only the evaluations of the held-out pairs as drawn, A -> B
+    records = [(name, record) for name, path in found.items()
+               if bool((record := read_json(path)).get("reverse", False)) == wanted]
     # the most-trained policy first (a run resumed after a re-evaluation), then the most recent evaluation
     return max(records, key=lambda item: (item[1].get("frames", 0), list(found).index(item[0])), default=None)
 
@@ -130,7 +133,8 @@ def load_runs(roots, evaluation: str = "latest", select: dict[str, str] | None =
     plus ``run_dir``, ``evaluation`` (its name, see :func:`evaluations`), ``config`` (the run's flattened
     ``config.yaml``) and ``provenance`` (its ``provenance.json``, ``None`` for runs made before it existed).
 
-    ``evaluation``: ``"latest"``, ``"train"`` or a re-evaluation's time stamp (every run must have it).
+    ``evaluation``: ``"latest"`` (of the held-out pairs as drawn, A -> B), ``"reverse"`` (the latest
+    ``eval.reverse`` re-evaluation, B -> A), ``"train"`` or a re-evaluation's time stamp (every run must have it).
     ``select``: keep only the runs whose flattened config has these values, e.g. ``{"algo.name": "quasinav"}``
     (to reuse one method's runs of another sweep). Runs without any evaluation (stopped early) are left out with
     a warning.
@@ -146,7 +150,7 @@ def load_runs(roots, evaluation: str = "latest", select: dict[str, str] | None =
             continue
         chosen = _chosen_evaluation(run_dir, evaluation)
         if chosen is None:
-            log.warning("%s has no evaluation yet: left out", run_dir)
+            log.warning("%s has no %sevaluation: left out", run_dir, "reverse " if evaluation == "reverse" else "")
             continue
         name, record = chosen
         provenance = run_dir / PROVENANCE

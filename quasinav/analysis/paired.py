@@ -1,8 +1,8 @@
 """Paired comparisons of two variants on the same held-out episodes.
 
 Runs of one scenario and seed evaluate on the same terrains and start/goal pairs, so variant ``a`` and variant
-``b`` are compared episode by episode (the pairing is checked: both runs' episodes must have the same
-grid-optimal energies). Per metric, the difference ``a - b`` is reported as
+``b`` are compared episode by episode (the pairing is checked: by default both runs' episodes must have the same
+grid-optimal energies; :func:`same_straight_line` pairs an episode with its reverse, B -> A against A -> B). Per metric, the difference ``a - b`` is reported as
 
 * the mean over seeds of each seed's mean episode difference, with a 95% Student-t interval over seeds, and
 * a 95% two-level bootstrap interval: seeds resampled with replacement, then episodes within each drawn seed.
@@ -27,7 +27,8 @@ import numpy as np
 
 from quasinav.analysis.confidence import mean_ci
 
-__all__ = ["PAIRED_METRICS", "episodes_by_seed", "seed_means", "paired_difference", "bootstrap_interval"]
+__all__ = ["PAIRED_METRICS", "episodes_by_seed", "seed_means", "paired_difference", "bootstrap_interval",
+           "same_oracle_energy", "same_straight_line"]
 
 # (per-episode key, label, scale of the difference)
 PAIRED_METRICS = (
@@ -65,15 +66,26 @@ def seed_means(episodes: dict, metric: str, scale: float = 1.0) -> list[float]:
     return out
 
 
-def _differences(a: dict, b: dict, metric: str, scale: float) -> dict[int, np.ndarray]:
+def same_oracle_energy(x: dict, y: dict) -> bool:
+    """Two episode records of the same terrain and start/goal pair: the same grid-optimal energy."""
+    return math.isclose(_value(x, "oracle_energy_J"), _value(y, "oracle_energy_J"), rel_tol=1e-6)
+
+
+def same_straight_line(x: dict, y: dict, tol_m: float = 0.5) -> bool:
+    """Two episode records between the same two points, in either direction: the same straight-line distance from
+    the robot's first pose to the goal (energy over energy per straight-line metre), within ``tol_m``."""
+    straight = [_value(e, "energy_J") / _value(e, "energy_per_straight_m") for e in (x, y)]
+    return abs(straight[0] - straight[1]) <= tol_m
+
+
+def _differences(a: dict, b: dict, metric: str, scale: float, same_episode) -> dict[int, np.ndarray]:
     """Per common seed, the finite per-episode differences ``scale * (a - b)``, after checking the pairing."""
     out = {}
     for seed in sorted(set(a) & set(b)):
         ea, eb = a[seed], b[seed]
-        if len(ea) != len(eb) or any(not math.isclose(_value(x, "oracle_energy_J"), _value(y, "oracle_energy_J"),
-                                                      rel_tol=1e-6) for x, y in zip(ea, eb)):
+        if len(ea) != len(eb) or not all(same_episode(x, y) for x, y in zip(ea, eb)):
             raise ValueError(f"seed {seed}: the two variants' episodes are not the same terrains and start/goal "
-                             "pairs (their grid-optimal energies differ)")
+                             f"pairs ({same_episode.__name__} fails)")
         d = scale * (np.array([_value(x, metric) for x in ea]) - np.array([_value(y, metric) for y in eb]))
         d = d[np.isfinite(d)]
         if d.size:
@@ -102,11 +114,12 @@ def bootstrap_interval(per_seed: dict[int, np.ndarray], *, draws: int = 4000, se
     return float(lo), float(hi)
 
 
-def paired_difference(a: dict, b: dict, metric: str, scale: float = 1.0) -> dict:
+def paired_difference(a: dict, b: dict, metric: str, scale: float = 1.0, same_episode=same_oracle_energy) -> dict:
     """``a - b`` in ``metric`` (times ``scale``) over the seeds both have, ``a``/``b`` as :func:`episodes_by_seed`
     gives them: ``mean`` (of seed means), ``half`` (t half-width over seeds), ``boot_lo``/``boot_hi``,
-    ``seeds`` and ``episodes`` (the pairs used)."""
-    per_seed = _differences(a, b, metric, scale)
+    ``seeds`` and ``episodes`` (the pairs used). ``same_episode(x, y)`` checks that each pair of episode records
+    is one episode (:func:`same_oracle_energy`, or :func:`same_straight_line` for a pair and its reverse)."""
+    per_seed = _differences(a, b, metric, scale, same_episode)
     mean, half, n = mean_ci([d.mean() for d in per_seed.values()])
     lo, hi = bootstrap_interval(per_seed)
     return dict(mean=mean, half=half, boot_lo=lo, boot_hi=hi, seeds=n,

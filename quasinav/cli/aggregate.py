@@ -42,7 +42,8 @@ def main(argv=None) -> None:
                         help="keep only runs whose config has this value, e.g. algo.name=quasinav (repeatable)")
     parser.add_argument("--out", type=Path, required=True, help="the results folder to write")
     parser.add_argument("--eval", dest="evaluation", default="latest",
-                        help="which evaluation of each run: latest, train (its own) or a re-evaluation's time stamp")
+                        help="which evaluation of each run: latest, reverse (the latest eval.reverse=true one), "
+                             "train (its own) or a re-evaluation's time stamp")
     parser.add_argument("--archive", type=Path, default=None,
                         help="copy the runs' records (no checkpoints) below this folder and tabulate the copy")
     parser.add_argument("--runs-csv", type=Path, default=None,

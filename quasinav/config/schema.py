@@ -280,6 +280,7 @@ class EvalConfig:
     # episodes run in this many forked processes at once (null: the cores this process may use; 1: in-process)
     workers: Optional[int] = None
     episode_timeout_s: float = 600.0  # wall clock an episode may take in a worker before it is stopped and failed
+    reverse: bool = False  # drive each held-out pair goal -> start (B -> A), the other half of the asymmetry check
 
     def __post_init__(self):
         _positive("eval.episodes", self.episodes)

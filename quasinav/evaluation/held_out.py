@@ -43,12 +43,15 @@ __all__ = ["held_out_episodes", "run_episode", "evaluate_policy", "quasimetric_s
 log = logging.getLogger(__name__)
 
 def held_out_episodes(cfg) -> list:
-    """The evaluation scenarios, one per episode, each with its own held-out start and goal."""
+    """The evaluation scenarios, one per episode, each with its own held-out start and goal (swapped with
+    ``eval.reverse``: the same pairs driven B -> A)."""
     name, params = option(cfg.scenario.name), dict(cfg.scenario.params)
     out = []
     for k in range(cfg.eval.episodes):
         sc = make_scenario(name, cfg.scenario.eval_map_offset + k, **params)
         start, goal = sc.sample_start_goal(np.random.default_rng([cfg.eval.seed, k]))
+        if cfg.eval.reverse:
+            start, goal = goal, start
         out.append(dataclasses.replace(sc, start=start, goal=goal))
     return out
 
@@ -197,6 +200,7 @@ def evaluate_policy(cfg, policy_for, out_dir, *, frames: int = 0, backend: str |
     figure = save_scenario_figure(scenarios[0], out_dir / "eval_trajectory.png", routes)
     record = dict(scenario=option(cfg.scenario.name), algo=option(cfg.algo.name), ablation=cfg.ablation,
                   seed=int(cfg.seed), experiment=cfg.experiment, backend=backend, episodes=len(rows),
+                  reverse=bool(cfg.eval.reverse),
                   frames=int(frames), metrics=metrics, per_episode=rows, figure=str(figure), workers=workers,
                   episodes_run=len(missing), wall_time_s=time.perf_counter() - start)
     write_json(out_dir / "eval.json", record)
