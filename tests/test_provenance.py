@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from quasinav.training.provenance import PROVENANCE, git_revision, run_provenance
+from quasinav.training.provenance import PROVENANCE, cpu_model, git_revision, run_provenance
 
 
 def test_a_resumed_run_adds_its_wall_time_and_keeps_its_start(tmp_path):
@@ -18,6 +18,14 @@ def test_a_resumed_run_adds_its_wall_time_and_keeps_its_start(tmp_path):
         time.sleep(0.05)
     second = json.loads((tmp_path / PROVENANCE).read_text())
     assert second["started"] == first["started"] and second["wall_s"] >= first["wall_s"] + 0.05
+
+
+def test_the_cpu_kind_is_recorded_because_float_results_depend_on_it(tmp_path):
+    with run_provenance(tmp_path):
+        pass
+    record = json.loads((tmp_path / PROVENANCE).read_text())
+    assert record["cpu"] == cpu_model() and record["cpu"].strip() != ""
+    assert record["cpu_capability"] in ("DEFAULT", "AVX2", "AVX512", "ZVECTOR", "VSX", "SVE256")
 
 
 def test_a_run_that_fails_still_records_its_wall_time(tmp_path):

@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 from quasinav.cli import preflight
 from quasinav.cli.demo import main as demo_main
 from quasinav.config.compose import compose_config, compose_job_config
-from quasinav.training.provenance import git_revision
+from quasinav.training.provenance import cpu_model, git_revision
 from quasinav.training.run_logger import read_metrics
 
 SMOKE = ["experiment=smoke", "iterations=1", "eval.episodes=1"]
@@ -72,6 +72,7 @@ def test_sweep_of_two_tightening_variants_reevaluation_and_aggregate(tmp_path, r
         table = list(csv.DictReader(f))
     assert [(r["tightening"], r["seed"]) for r in table] == [("none", "0"), ("none", "1"), ("ucb", "0"), ("ucb", "1")]
     assert {r["git_sha"] for r in table} == {git_revision()}
+    assert {r["cpu"] for r in table} == {f"{cpu_model()} ({torch.backends.cpu.get_cpu_capability()})"}
     assert all(float(r["wall_s"]) > 0 and r["scenario"] == "hill" and r["algo"] == "quasinav" for r in table)
     assert table[0]["episodes"] == "3" and float(table[0]["success_rate"]) >= 0  # the latest evaluation's metrics
     assert (tmp_path / "from_archive" / "success_vs_violation.png").stat().st_size > 0

@@ -163,7 +163,7 @@ def load_runs(roots, evaluation: str = "latest", select: dict[str, str] | None =
 
 
 RUN_COLUMNS = ("scenario", "algo", "ablation", "tightening", "seed", "episodes", "backend", "frames", "wall_s",
-               "git_sha", "evaluation", "run_dir")
+               "git_sha", "cpu", "evaluation", "run_dir")
 
 
 def run_wall_s(run: dict) -> float:
@@ -179,15 +179,18 @@ def run_wall_s(run: dict) -> float:
 
 def write_runs_csv(runs, path) -> Path:
     """One row per run (:data:`RUN_COLUMNS`, then every metric of its evaluation), sorted by scenario, algorithm,
-    ablation and seed; ``git_sha`` from its ``provenance.json`` (``unrecorded`` for runs made before it existed)."""
+    ablation and seed; ``git_sha`` and ``cpu`` (model and torch's kernel capability) from its ``provenance.json``
+    (``unrecorded`` for runs made before it recorded them)."""
     path = Path(path)
     metrics = sorted({k for r in runs for k in r["metrics"]})
     rows = []
     for r in runs:
         c = r["config"]
-        sha = r["provenance"]["git_sha"] if r["provenance"] is not None else "unrecorded"
+        p = r["provenance"] or {}
+        sha = p.get("git_sha", "unrecorded")
+        cpu = f"{p['cpu']} ({p['cpu_capability']})" if "cpu" in p else "unrecorded"
         rows.append([c[SCENARIO_KEY], c["algo.name"], c["ablation"], c.get("tightening.kind", UNSET), c["seed"],
-                     r["episodes"], r["backend"], r.get("frames", 0), f"{run_wall_s(r):.1f}", sha, r["evaluation"],
+                     r["episodes"], r["backend"], r.get("frames", 0), f"{run_wall_s(r):.1f}", sha, cpu, r["evaluation"],
                      r["run_dir"], *(_text(r["metrics"].get(k)) for k in metrics)])
     rows.sort(key=lambda row: tuple(str(v) for v in row[:5]))
     path.parent.mkdir(parents=True, exist_ok=True)

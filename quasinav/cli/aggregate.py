@@ -16,7 +16,7 @@ that value, so one method's runs of another sweep can fill a table's cells (runs
 settings are one variant: the preset's name, `experiment`, does not make a variant).
 
 Every output folder gets runs.csv: one row per run (scenario, algo, ablation, tightening, seed, episodes, backend,
-frames, wall_s, git_sha, evaluation, run_dir, then every metric of its evaluation).
+frames, wall_s, git_sha, cpu, evaluation, run_dir, then every metric of its evaluation).
 
 --archive first copies each run's record (config, metrics, evaluations; no checkpoints) below the given folder,
 to be committed, and tabulates that copy: the tables then regenerate from the repository alone.

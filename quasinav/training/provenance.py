@@ -2,14 +2,18 @@
 
 ``provenance.json`` in a run directory holds ``git_sha`` (``<sha>``, ``<sha>-dirty`` with uncommitted changes to
 tracked files, or ``unknown`` outside a git checkout), ``started``/``finished`` (UTC, ISO 8601), ``wall_s`` (the
-whole run: training and evaluation; summed over sessions when a run is resumed), ``host`` and the library
-versions. ``quasinav-aggregate`` copies it into ``runs.csv``.
+whole run: training and evaluation; summed over sessions when a run is resumed), ``host``, the library
+versions, and the CPU (``cpu``: its model name; ``cpu_capability``: the vector instructions torch's kernels use).
+A run repeats bit for bit only on the same code, library versions and CPU kind: float results of the kernels
+differ between CPUs (AVX2 vs AVX-512), and training amplifies the difference. ``quasinav-aggregate`` copies the
+revision into ``runs.csv``.
 
 Example:
     >>> import tempfile
     >>> with run_provenance(tempfile.mkdtemp()) as record:
     ...     pass
-    >>> sorted(record) == sorted(["git_sha", "started", "finished", "wall_s", "host", "python", "torch"])
+    >>> sorted(record) == sorted(["git_sha", "started", "finished", "wall_s", "host", "python", "torch", "cpu",
+    ...                           "cpu_capability"])
     True
 """
 
@@ -25,7 +29,7 @@ from pathlib import Path
 
 import torch
 
-__all__ = ["git_revision", "run_provenance", "PROVENANCE"]
+__all__ = ["git_revision", "cpu_model", "run_provenance", "PROVENANCE"]
 
 PROVENANCE = "provenance.json"
 _ROOT = Path(__file__).resolve().parents[2]
@@ -43,6 +47,17 @@ def git_revision(root: Path = _ROOT) -> str:
     return f"{sha}-dirty" if dirty else sha
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; ``platform.processor()`` where there is none)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
@@ -55,7 +70,8 @@ def run_provenance(run_dir):
     previous = json.loads(path.read_text()) if path.is_file() else {}
     record = dict(git_sha=git_revision(), started=previous.get("started", _now()), finished=None,
                   wall_s=float(previous.get("wall_s", 0.0)), host=platform.node(),
-                  python=platform.python_version(), torch=torch.__version__)
+                  python=platform.python_version(), torch=torch.__version__, cpu=cpu_model(),
+                  cpu_capability=torch.backends.cpu.get_cpu_capability())
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=1))
     start = time.perf_counter()
