@@ -27,6 +27,7 @@ from quasinav.analysis.aggregate import group_runs, load_runs, parse_selection
 from quasinav.analysis.confidence import mean_ci
 from quasinav.analysis.paired import paired_difference, same_straight_line, seed_means
 from quasinav.analysis.reports import machine_description, write_report
+from quasinav.cli.arguments import add_run_inputs
 
 
 def _level(values, digits: int) -> str:
@@ -47,8 +48,7 @@ def oracle_asymmetry(forward: dict, reverse: dict) -> float:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--in", dest="inputs", type=Path, nargs="+", required=True, help="folders of runs")
-    parser.add_argument("--select", action="append", metavar="KEY=VALUE", help="keep only runs with this setting")
+    add_run_inputs(parser)
     parser.add_argument("--out", type=Path, help="markdown report (default: print only)")
     args = parser.parse_args(argv)
     try:

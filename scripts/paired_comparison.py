@@ -28,6 +28,7 @@ from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, parse_se
 from quasinav.analysis.confidence import mean_ci
 from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference, seed_means
 from quasinav.analysis.reports import machine_description, write_report
+from quasinav.cli.arguments import add_run_inputs
 
 HEADLINE = "oracle_energy_ratio"
 
@@ -53,10 +54,7 @@ def _differing_settings(runs, key: str) -> list[str]:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--in", dest="inputs", type=Path, nargs="+", required=True,
-                        help="one or more runs (or sweep) directories")
-    parser.add_argument("--select", action="append", metavar="KEY=VALUE",
-                        help="keep only runs whose config has this value, e.g. algo.name=quasinav (repeatable)")
+    add_run_inputs(parser)
     parser.add_argument("--key", required=True, help="the config key that names the variants, e.g. ablation")
     parser.add_argument("--a", required=True, help="the variant compared")
     parser.add_argument("--b", nargs="+", required=True, help="the variants it is compared against")

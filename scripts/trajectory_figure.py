@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from quasinav.analysis.aggregate import group_runs, load_runs, parse_selection
+from quasinav.cli.arguments import add_run_inputs
 from quasinav.config.compose import run_config
 from quasinav.evaluation.figures import save_figure, trajectories_figure
 from quasinav.evaluation.held_out import held_out_episodes
@@ -52,8 +53,7 @@ def scenario_panel(runs: dict[str, dict], episode: int) -> tuple[object, dict]:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--in", dest="inputs", type=Path, nargs="+", required=True, help="folders of runs")
-    parser.add_argument("--select", action="append", metavar="KEY=VALUE", help="keep only runs with this setting")
+    add_run_inputs(parser)
     parser.add_argument("--seed", type=int, default=0, help="each method's run of this seed is drawn")
     parser.add_argument("--episode", type=int, default=0, help="the held-out episode drawn")
     parser.add_argument("--out", type=Path, required=True, help="the PNG to write")

@@ -31,15 +31,12 @@ from pathlib import Path
 from quasinav.analysis.aggregate import (archive_runs, load_runs, parse_selection, plot_ablation_bars,
                                          plot_learning_curves, plot_success_vs_violation, write_runs_csv,
                                          write_tables)
-from quasinav.cli.arguments import parser_for
+from quasinav.cli.arguments import add_run_inputs, parser_for
 
 
 def main(argv=None) -> None:
     parser = parser_for("quasinav-aggregate", __doc__)
-    parser.add_argument("--in", dest="inputs", type=Path, nargs="+", required=True,
-                        help="one or more folders of runs (searched below)")
-    parser.add_argument("--select", action="append", metavar="KEY=VALUE",
-                        help="keep only runs whose config has this value, e.g. algo.name=quasinav (repeatable)")
+    add_run_inputs(parser)
     parser.add_argument("--out", type=Path, required=True, help="the results folder to write")
     parser.add_argument("--eval", dest="evaluation", default="latest",
                         help="which evaluation of each run: latest, reverse (the latest eval.reverse=true one), "

@@ -19,8 +19,9 @@ Example:
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-__all__ = ["parser_for"]
+__all__ = ["parser_for", "add_run_inputs"]
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
@@ -36,3 +37,12 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescrip
 def parser_for(prog: str, doc: str) -> argparse.ArgumentParser:
     """An ``ArgumentParser`` named ``prog`` whose description is ``doc`` (a module docstring), whole."""
     return argparse.ArgumentParser(prog=prog, description=doc.strip(), formatter_class=_HelpFormatter)
+
+
+def add_run_inputs(parser: argparse.ArgumentParser) -> None:
+    """The options naming which training runs a results tool reads: ``--in`` (one or more folders, searched
+    below) and ``--select KEY=VALUE`` (repeatable; parse with :func:`quasinav.analysis.aggregate.parse_selection`)."""
+    parser.add_argument("--in", dest="inputs", type=Path, nargs="+", required=True,
+                        help="one or more folders of runs (searched below)")
+    parser.add_argument("--select", action="append", metavar="KEY=VALUE",
+                        help="keep only runs whose config has this value, e.g. algo.name=quasinav (repeatable)")
