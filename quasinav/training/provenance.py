@@ -12,8 +12,8 @@ Example:
     >>> import tempfile
     >>> with run_provenance(tempfile.mkdtemp()) as record:
     ...     pass
-    >>> sorted(record) == sorted(["git_sha", "started", "finished", "wall_s", "host", "python", "torch", "cpu",
-    ...                           "cpu_capability"])
+    >>> sorted(record) == sorted(["git_sha", "started", "finished", "wall_s", "host", "python", "torch", "numpy",
+    ...                           "cpu", "cpu_capability"])
     True
 """
 
@@ -27,6 +27,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 __all__ = ["git_revision", "cpu_model", "run_provenance", "PROVENANCE"]
@@ -70,7 +71,7 @@ def run_provenance(run_dir):
     previous = json.loads(path.read_text()) if path.is_file() else {}
     record = dict(git_sha=git_revision(), started=previous.get("started", _now()), finished=None,
                   wall_s=float(previous.get("wall_s", 0.0)), host=platform.node(),
-                  python=platform.python_version(), torch=torch.__version__, cpu=cpu_model(),
+                  python=platform.python_version(), torch=torch.__version__, numpy=np.__version__, cpu=cpu_model(),
                   cpu_capability=torch.backends.cpu.get_cpu_capability())
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=1))
