@@ -11,18 +11,13 @@ Last line: ``driven_over_oracle_energy: <sum of driven terms / sum of oracle ter
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 from pathlib import Path
 
-import numpy as np
-from omegaconf import OmegaConf
-
-from quasinav.analysis.driving_gap import TERMS, episode_gap
+from quasinav.analysis.driving_gap import TERMS, reached_totals, run_gaps
 from quasinav.analysis.reports import machine_description, write_report
 from quasinav.costs import EnergyModel
-from quasinav.terrain import make_scenario
 
 
 def main(argv=None) -> None:
@@ -30,21 +25,12 @@ def main(argv=None) -> None:
     parser.add_argument("--run", type=Path, required=True, help="a run folder (config.yaml and episodes/)")
     parser.add_argument("--out", type=Path, default=Path("results/driving_gap.md"))
     args = parser.parse_args(argv)
-    cfg = OmegaConf.load(args.run / "config.yaml")
-    files = sorted((args.run / "episodes").glob("*.json"), key=lambda p: int(p.stem))
-    if not files:
-        raise SystemExit(f"no episodes/<k>.json below {args.run}: evaluate the run first")
-    dt = 1.0 / cfg.env.control_hz
-    gaps = []
-    for path in files:
-        record = json.loads(path.read_text())
-        scenario = make_scenario(cfg.scenario.name, record["map_seed"], **dict(cfg.scenario.params))
-        gaps.append((record["index"], episode_gap(scenario, record, dt)))
+    try:
+        cfg, gaps = run_gaps(args.run)
+        total = reached_totals(gaps)
+    except (FileNotFoundError, ValueError) as err:
+        raise SystemExit(str(err)) from err
     reached = [g for _, g in gaps if g["reached"]]
-    if not reached:
-        raise SystemExit("no episode reached the goal: there is no route-to-route comparison to make")
-    total = {side: {k: sum(g[side][k] for g in reached) for k in (*TERMS, "time_s", "length_m")}
-             for side in ("driven", "oracle")}
     driven, oracle = (sum(total[s][k] for k in TERMS) for s in ("driven", "oracle"))
     excess = driven - oracle
     command = shlex.join(["python", "scripts/driving_gap.py", *(argv if argv is not None else sys.argv[1:])])

@@ -113,3 +113,45 @@ def test_a_switch_to_reversing_is_not_a_turn():
     x = np.concatenate([np.linspace(-2, 0, 21), np.linspace(0, -2, 21)[1:]])
     t = driven_terms(sc, np.column_stack([x, np.zeros_like(x)]), 0.1)
     assert t["turning"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_energy_breakdown_splits_each_methods_reached_episodes_in_units_of_the_optimum(tmp_path, capsys):
+    """A run that drove its oracle's straight route at the nominal speed spends the optimum (total 1, no turning);
+    a run that reached no goal is left out, named."""
+    import importlib.util
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    from quasinav.config.compose import compose_config
+    from quasinav.evaluation.records import write_json
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("energy_breakdown", root / "scripts" / "energy_breakdown.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    line = np.column_stack([np.linspace(-10.0, -2.0, 101), np.full(101, -12.0)])  # 8 m at 0.8 m/s, 10 Hz
+    for algo, reached in (("quasinav", 1.0), ("ppo", 0.0)):
+        run = tmp_path / "sweep" / algo
+        run.mkdir(parents=True)
+        cfg = compose_config("train", [f"algo={algo}", "scenario=undulating"])
+        OmegaConf.save(OmegaConf.to_container(cfg, resolve=True, enum_to_str=True), run / "config.yaml")
+        (run / "metrics.csv").write_text("step,key,value\n")
+        write_json(run / "eval.json", dict(backend="pybullet", episodes=1, frames=1, metrics={}, per_episode=[]))
+        write_json(run / "episodes" / "0.json", dict(index=0, map_seed=1000, positions=line.tolist(),
+                                                     oracle_waypoints=line[::20].tolist(),
+                                                     row=dict(energy_J=1.0, oracle_energy_J=1.0, reached=reached)))
+    out = tmp_path / "breakdown.png"
+    script.main(["--in", str(tmp_path / "sweep"), "--out", str(out)])
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert printed[-1] == "energy_breakdown_methods: 1" and "ppo" in printed[0] and "left out" in printed[0]
+    row = next(r for r in out.with_suffix(".md").read_text().splitlines() if r.startswith("| quasinav"))
+    oracle = next(r for r in out.with_suffix(".md").read_text().splitlines() if r.startswith("| grid-optimal"))
+    driven, optimum = ({term: float(c) for term, c in zip([*TERMS, "total"], r.strip("|").split("|")[1:])}
+                       for r in (row, oracle))
+    assert optimum["total"] == pytest.approx(1.0, abs=1e-3) and optimum["turning"] == optimum["acceleration"] == 0
+    # the same line at the same speed: the same time and speed losses, no turning; it starts from rest
+    assert driven["base"] == pytest.approx(optimum["base"], rel=0.01) and driven["turning"] == 0.0
+    assert driven["speed_losses"] == pytest.approx(optimum["speed_losses"], rel=0.01) and driven["acceleration"] > 0
+    assert 1.0 < driven["total"] < 1.1
+    assert out.stat().st_size > 0

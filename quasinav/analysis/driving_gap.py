@@ -28,11 +28,16 @@ Example:
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
+from omegaconf import OmegaConf
 
 from quasinav.costs import EnergyModel
+from quasinav.terrain import make_scenario
 
-__all__ = ["TERMS", "driven_terms", "route_terms", "episode_gap"]
+__all__ = ["TERMS", "driven_terms", "route_terms", "episode_gap", "run_gaps", "reached_totals"]
 
 TERMS = ("base", "acceleration", "speed_losses", "terrain", "turning")
 
@@ -99,3 +104,29 @@ def episode_gap(scenario, record: dict, dt: float) -> dict:
     oracle = route_terms(scenario, np.asarray(record["oracle_waypoints"]))
     return dict(driven=driven, oracle=oracle, measured_J=record["row"]["energy_J"],
                 oracle_J=record["row"]["oracle_energy_J"], reached=bool(record["row"]["reached"]))
+
+
+def run_gaps(run_dir):
+    """A run's ``config.yaml`` and ``(index, episode_gap)`` for each episode its evaluation recorded
+    (``<run_dir>/episodes/<k>.json``), in episode order, each priced on its own map."""
+    run_dir = Path(run_dir)
+    cfg = OmegaConf.load(run_dir / "config.yaml")
+    files = sorted((run_dir / "episodes").glob("*.json"), key=lambda p: int(p.stem))
+    if not files:
+        raise FileNotFoundError(f"no episodes/<k>.json below {run_dir}: evaluate the run first")
+    gaps = []
+    for path in files:
+        record = json.loads(path.read_text())
+        scenario = make_scenario(cfg.scenario.name, record["map_seed"], **dict(cfg.scenario.params))
+        gaps.append((record["index"], episode_gap(scenario, record, 1.0 / cfg.env.control_hz)))
+    return cfg, gaps
+
+
+def reached_totals(gaps) -> dict[str, dict[str, float]]:
+    """``{"driven" | "oracle": {term or "time_s" | "length_m": sum}}`` over the episodes of ``gaps`` (as
+    :func:`run_gaps` gives them) that reached the goal, with ``"episodes"``: how many; ValueError if none did."""
+    reached = [g for _, g in gaps if g["reached"]]
+    if not reached:
+        raise ValueError("no episode reached the goal: there is no route-to-route comparison to make")
+    return {side: dict({k: sum(g[side][k] for g in reached) for k in (*TERMS, "time_s", "length_m")},
+                       episodes=len(reached)) for side in ("driven", "oracle")}

@@ -27,7 +27,8 @@ from matplotlib.patches import Circle, Patch
 from quasinav.terrain.soils import SOIL_NAMES
 
 __all__ = ["SOIL_COLOURS", "ROUTE_COLOURS", "draw_scenario", "scenario_figure", "figure_image", "save_figure",
-           "save_scenario_figure", "trajectories_figure", "learning_curves_figure", "bars_figure", "violation_figure"]
+           "save_scenario_figure", "trajectories_figure", "energy_breakdown_figure",
+           "learning_curves_figure", "bars_figure", "violation_figure"]
 
 SOIL_COLOURS = ["#6b6b6b", "#b59b6a", "#5f9e4d", "#e3cf8a", "#6b4a2f"]
 UNSAFE_COLOUR = "#d62728"
@@ -105,6 +106,27 @@ def trajectories_figure(panels: dict[str, tuple[object, dict]]) -> Figure:
         routes_legend = ax.get_legend()  # the routes' (draw_scenario's); the map's goes above the panel
         ax.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.04), ncol=3, fontsize=6, frameon=False)
         ax.add_artist(routes_legend)
+    fig.tight_layout()
+    return fig
+
+
+def energy_breakdown_figure(panels: dict[str, dict[str, dict[str, float]]]) -> Figure:
+    """One panel per key of ``panels`` (a scenario), each a dict label -> {term: energy}, in units of the
+    grid-optimal route's energy: one stacked horizontal bar per label, the optimum's total (1) dashed."""
+    fig = _new_figure((6.4 * max(len(panels), 1), 0.9 + 0.42 * max(len(b) for b in panels.values())))
+    for k, (name, bars) in enumerate(panels.items()):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        terms = list(dict.fromkeys(t for b in bars.values() for t in b))
+        left = np.zeros(len(bars))
+        for term, colour in zip(terms, ROUTE_COLOURS):
+            widths = np.array([b.get(term, 0.0) for b in bars.values()])
+            ax.barh(range(len(bars)), widths, left=left, color=colour, label=term)
+            left += widths
+        ax.axvline(1.0, color="k", ls="--", lw=0.8)
+        ax.set_yticks(range(len(bars)), list(bars), fontsize=7)
+        ax.invert_yaxis()
+        ax.set(title=name, xlabel="energy / grid-optimal route's (episodes reached)")
+        ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return fig
 
