@@ -1,5 +1,5 @@
 """The paper's Fig. 4: every method's trajectory on one held-out PyBullet episode, over the terrain, one panel per
-scenario, with the grid-optimal route (the oracle's) drawn last.
+scenario, with the grid-optimal route (the oracle's) dashed over them.
 
     python scripts/trajectory_figure.py --in outputs/sweeps/table1 --seed 0 --episode 0 \
         --out results/figures/fig4_trajectories.png
@@ -26,9 +26,9 @@ from quasinav.evaluation.held_out import held_out_episodes
 from quasinav.evaluation.records import read_json
 
 
-def scenario_panel(runs: dict[str, dict], episode: int) -> tuple[object, dict]:
-    """``(scenario, routes)`` for one scenario's ``runs`` (method label -> run record): each method's recorded
-    trajectory on held-out episode ``episode``, labelled with its energy, then the grid-optimal route."""
+def scenario_panel(runs: dict[str, dict], episode: int) -> tuple[object, dict, tuple]:
+    """``(scenario, routes, reference)`` for one scenario's ``runs`` (method label -> run record): each method's
+    recorded trajectory on held-out episode ``episode``, labelled with its energy, and the grid-optimal route."""
     routes, oracle, scenario = {}, None, None
     for label, run in runs.items():
         path = Path(run["run_dir"]) / "episodes" / f"{episode}.json"
@@ -47,8 +47,7 @@ def scenario_panel(runs: dict[str, dict], episode: int) -> tuple[object, dict]:
         row = record["row"]
         routes[f"{label}: {row['energy_J']:.0f} J{'' if row['success'] else ' (failed)'}"] = record["positions"]
         oracle = (f"grid-optimal: {row['oracle_energy_J']:.0f} J", record["oracle_waypoints"])
-    routes[oracle[0]] = oracle[1]
-    return scenario, routes
+    return scenario, routes, oracle
 
 
 def main(argv=None) -> None:

@@ -34,7 +34,7 @@ SOIL_COLOURS = ["#6b6b6b", "#b59b6a", "#5f9e4d", "#e3cf8a", "#6b4a2f"]
 UNSAFE_COLOUR = "#d62728"
 # routes keep their colour by position: the first (the policy / trajectory) is always blue, the second orange
 ROUTE_COLOURS = ["#1f77b4", "#ff7f0e", "#9467bd", "#17becf", "#e377c2", "#8c564b", "#bcbd22", "#7f7f7f",
-                 "#000000", "#2ca02c", "#aec7e8", "#ff9896"]
+                 "#2ca02c", "#aec7e8", "#ff9896", "#c5b0d5"]
 
 
 def _new_figure(size: tuple[float, float], dpi: int = 110) -> Figure:
@@ -94,18 +94,22 @@ def scenario_figure(scenario, routes: dict | None = None, title: str | None = No
     return fig
 
 
-def trajectories_figure(panels: dict[str, tuple[object, dict]]) -> Figure:
-    """The paper's Fig. 4 layout: one map panel per key of ``panels`` (a scenario), each ``(scenario, routes)``
-    drawn by :func:`draw_scenario` (routes: label -> (N, 2) trajectory or route), the map's legend above each."""
+def trajectories_figure(panels: dict[str, tuple[object, dict, tuple | None]]) -> Figure:
+    """The paper's Fig. 4 layout: one map panel per key of ``panels`` (a scenario), each ``(scenario, routes,
+    reference)``: the map and ``routes`` (label -> (N, 2) trajectory) drawn by :func:`draw_scenario`, and
+    ``reference`` (``(label, waypoints)`` or ``None``, e.g. the grid-optimal route) in black dashes over them."""
     fig = _new_figure((6.0 * max(len(panels), 1), 6.8))
-    for k, (title, (scenario, routes)) in enumerate(panels.items()):
+    for k, (title, (scenario, routes, reference)) in enumerate(panels.items()):
         ax = fig.add_subplot(1, len(panels), k + 1)
         if len(routes) > len(ROUTE_COLOURS):
             raise ValueError(f"{title}: {len(routes)} routes, but only {len(ROUTE_COLOURS)} route colours")
         handles = draw_scenario(ax, scenario, routes, title)
-        routes_legend = ax.get_legend()  # the routes' (draw_scenario's); the map's goes above the panel
+        if reference is not None:
+            w = np.asarray(reference[1], dtype=np.float64).reshape(-1, 2)
+            ax.plot(w[:, 0], w[:, 1], color="k", ls="--", lw=1.6, label=reference[0])
+        routes_legend = ax.legend(loc="lower left", fontsize=6)
         ax.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.04), ncol=3, fontsize=6, frameon=False)
-        ax.add_artist(routes_legend)
+        ax.add_artist(routes_legend)  # the routes' legend in the panel, the map's above it
     fig.tight_layout()
     return fig
 
