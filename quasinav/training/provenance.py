@@ -5,8 +5,8 @@ tracked files, or ``unknown`` outside a git checkout), ``started``/``finished`` 
 whole run: training and evaluation; summed over sessions when a run is resumed), ``host``, the library
 versions, and the CPU (``cpu``: its model name; ``cpu_capability``: the vector instructions torch's kernels use).
 A run repeats bit for bit only on the same code, library versions and CPU kind: the kernels' float results can
-differ between CPUs (their vector instructions) and library versions, and training amplifies any difference. ``quasinav-aggregate`` copies the
-revision into ``runs.csv``.
+differ between CPUs (their vector instructions) and library versions, and training amplifies any difference
+(``results/reproducibility.md``). ``quasinav-aggregate`` copies the revision and the CPU into ``runs.csv``.
 
 Example:
     >>> import tempfile
