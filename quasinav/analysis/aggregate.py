@@ -252,8 +252,9 @@ def _evaluated(rs) -> str:
 
 
 def write_tables(runs, out: Path, command: str) -> list[Path]:
-    """Write the Table I layout (metrics x methods, scenarios as columns) and the Table II layout
-    (configurations x success/energy/safety) as markdown and csv; returns the written paths."""
+    """Write the Table I layout (metrics x methods, scenarios as columns), its one-line-per-method summary
+    (success / energy ratio) and the Table II layout (configurations x success/energy/safety) as markdown and csv;
+    returns the written paths."""
     groups = group_runs(runs)
     out.mkdir(parents=True, exist_ok=True)
     scenarios = list(dict.fromkeys(k[0] for k in groups))
@@ -298,6 +299,19 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
     paths[0].write_text("\n".join(md) + "\n")
     with open(paths[1], "w", newline="") as f:
         csv.writer(f).writerows(rows_csv)
+
+    summary = ["# Summary: success (%) / energy over the grid-optimal energy (episodes that reached)", "", *header,
+               "| method | " + " | ".join(scenarios) + " |", "|---|" + "---|" * len(scenarios)]
+    for variant in variants:
+        cells = []
+        for sc in scenarios:
+            rs = groups.get((sc, variant), [])
+            cells.append("n/a" if not rs else " / ".join(
+                format_mean_ci([r["metrics"].get(k, np.nan) * scale for r in rs], digits=digits)
+                for k, scale, digits in (("success_rate", 100.0, 0), ("oracle_energy_ratio", 1.0, 2))))
+        summary.append(f"| {variant} | " + " | ".join(cells) + " |")
+    paths.append(out / "table_summary.md")
+    paths[-1].write_text("\n".join(summary) + "\n")
 
     # energy per metre of progress: per straight-line metre would rank a policy that fails early as frugal
     ablation_cols = [("success_rate", "Success Rate (%)", 100.0, 1),
