@@ -81,11 +81,12 @@ def main(argv=None) -> None:
             d = paired_difference(rev, fwd, "oracle_energy_ratio", same_episode=same_straight_line)
             diff = "n/a" if np.isnan(d["mean"]) else f"{d['mean']:+.3f}" + (
                 "" if np.isnan(d["half"]) else f" ± {d['half']:.3f}")
+            boot = "n/a" if np.isnan(d["boot_lo"]) else f"[{d['boot_lo']:+.3f}, {d['boot_hi']:+.3f}]"
             lines.append(f"| {label} | {len(rs)} | {_level(seed_means(fwd, 'success', 100.0), 0)} | "
                          f"{_level(seed_means(rev, 'success', 100.0), 0)} | "
                          f"{_level(seed_means(fwd, 'oracle_energy_ratio'), 3)} | "
                          f"{_level(seed_means(rev, 'oracle_energy_ratio'), 3)} | {diff} | "
-                         f"[{d['boot_lo']:+.3f}, {d['boot_hi']:+.3f}] | {d['episodes']} |")
+                         f"{boot} | {d['episodes']} |")
             if headline is None:
                 headline = (f"reverse_minus_forward_ratio_{label.split(' ')[0]}_{scenario}", d["mean"])
         lines.append("")
