@@ -66,7 +66,9 @@ def main(argv=None) -> None:
              "re-evaluation of the same pairs (same terrains, start and goal swapped, checked by straight-line "
              "distance). Energy / grid-optimal divides by the optimum of the direction driven. Cells: mean over "
              "seeds of each seed's episode mean ± 95% t half-width; the difference is paired per episode (both "
-             "reached) with a t-interval over seeds and a 95% two-level bootstrap (seeds, then episodes).", ""]
+             "reached) with a t-interval over seeds and a 95% two-level bootstrap (seeds, then episodes). A driving "
+             "overhead of the same joules both ways (turning, time) weighs more in the ratio of the cheaper "
+             "direction: read the difference beside the oracle's asymmetry.", ""]
     headline = None
     groups = group_runs(runs)
     for scenario in sorted({s for s, _ in groups}):
