@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from quasinav.analysis.aggregate import group_runs, load_runs, parse_selection
-from quasinav.analysis.confidence import mean_ci
+from quasinav.analysis.confidence import format_interval, mean_ci
 from quasinav.analysis.paired import paired_difference, same_straight_line, seed_means
 from quasinav.analysis.reports import machine_description, write_report
 from quasinav.cli.arguments import add_run_inputs
@@ -83,7 +83,7 @@ def main(argv=None) -> None:
             d = paired_difference(rev, fwd, "oracle_energy_ratio", same_episode=same_straight_line)
             diff = "n/a" if np.isnan(d["mean"]) else f"{d['mean']:+.3f}" + (
                 "" if np.isnan(d["half"]) else f" ± {d['half']:.3f}")
-            boot = "n/a" if np.isnan(d["boot_lo"]) else f"[{d['boot_lo']:+.3f}, {d['boot_hi']:+.3f}]"
+            boot = format_interval(d["boot_lo"], d["boot_hi"])
             lines.append(f"| {label} | {len(rs)} | {_level(seed_means(fwd, 'success', 100.0), 0)} | "
                          f"{_level(seed_means(rev, 'success', 100.0), 0)} | "
                          f"{_level(seed_means(fwd, 'oracle_energy_ratio'), 3)} | "

@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, parse_selection, variant_settings
-from quasinav.analysis.confidence import mean_ci
+from quasinav.analysis.confidence import format_interval, mean_ci
 from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference, seed_means
 from quasinav.analysis.reports import machine_description, write_report
 from quasinav.cli.arguments import add_run_inputs
@@ -99,7 +99,7 @@ def main(argv=None) -> None:
                 d = paired_difference(a, b, metric, scale)
                 lines.append(f"| {label} | {_level(seed_means(a, metric, scale), digits)} | "
                              f"{_level(seed_means(b, metric, scale), digits)} | {_cell(d['mean'], d['half'], digits)}"
-                             f" | [{d['boot_lo']:+.{digits}f}, {d['boot_hi']:+.{digits}f}] | {d['seeds']} | "
+                             f" | {format_interval(d['boot_lo'], d['boot_hi'], digits)} | {d['seeds']} | "
                              f"{d['episodes']} |")
                 if metric == HEADLINE and b_name == args.b[0]:
                     headline[scenario] = d["mean"]

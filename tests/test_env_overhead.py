@@ -8,10 +8,14 @@ env-overhead work) with
     git archive 07911b7 quasinav | tar -x -C /tmp/base
     PYTHONPATH=/tmp/base python tests/test_env_overhead.py > tests/data/env_rollout_fingerprints.json
 
-They are bit-level: they hold for the torch and pybullet versions they were recorded with (the test
-skips on others) on x86-64 CPUs; re-record them only for a deliberate change of what the env computes.
-Re-recorded once since, with the same command on the working tree, for the step-energy fix (speed along the
-slope, not its horizontal projection): only the ``energy`` keys changed.
+They are bit-level: they hold only on the platform they were recorded on (``recorded_with``: the torch,
+pybullet, numpy and scipy versions and torch's CPU kernel capability; the test skips on any other, naming the
+difference); re-record them only for a deliberate change of what the env computes, or on a new platform with
+code whose rollouts matched the old fingerprints on the old one. Re-recorded since, with the same command on the
+working tree: for the step-energy fix (speed along the slope, not its horizontal projection: only the ``energy``
+keys changed), and on 2026-12-21 on a new VM (AMD EPYC, AVX2, numpy 2.4.6, scipy 1.17.1) where the unchanged
+code's twin and PyBullet rollouts differed in their floats from every recorded key but the actions and flags
+(the code had matched them bit for bit on the previous VM, where CI passed).
 The CUDA tests (twin on ``cuda`` against the CPU twin, with the features, ``scripts/gpu_check.py``) skip
 without a CUDA device; ``scripts/gpu_check.py --device cpu`` runs in a slow test.
 """
@@ -33,7 +37,12 @@ from tensordict import TensorDict
 
 from quasinav.terrain import make_scenario
 
-RECORDED_WITH = {"torch": "2.13", "pybullet": "3.2.7"}
+def platform() -> dict[str, str]:
+    """What the fingerprints' floats depend on besides the code."""
+    return {**{name: importlib.metadata.version(name) for name in ("torch", "pybullet", "numpy", "scipy")},
+            "cpu_capability": torch.backends.cpu.get_cpu_capability()}
+
+
 CASES = {  # name: (backend, scenario kind, num_envs)
     "husky-undulating": ("husky", "undulating", 4),
     "husky-hill": ("husky", "hill", 3),
@@ -79,7 +88,7 @@ def fingerprint(rollout: TensorDict) -> dict[str, str]:
 
 
 def record() -> dict[str, dict[str, str]]:
-    prints = {}
+    prints = {"recorded_with": platform()}
     for name, case in CASES.items():
         env = make_env(*case)
         prints[name] = fingerprint(play(env))
@@ -90,14 +99,17 @@ def record() -> dict[str, dict[str, str]]:
 RECORDED = Path(__file__).parent / "data" / "env_rollout_fingerprints.json"
 
 
-@pytest.mark.skipif(any(not importlib.metadata.version(name).startswith(version)
-                        for name, version in RECORDED_WITH.items()), reason=f"recorded with {RECORDED_WITH}")
 @pytest.mark.parametrize("name", list(CASES))
 def test_rollout_is_bit_identical_to_the_recorded_one(name):
+    recorded = json.loads(RECORDED.read_text())
+    other = {k: f"{v} (recorded with {recorded['recorded_with'].get(k)})" for k, v in platform().items()
+             if recorded["recorded_with"].get(k) != v}
+    if other:
+        pytest.skip(f"the fingerprints are bit-level and this platform differs: {other}")
     env = make_env(*CASES[name])
     got = fingerprint(play(env))
     env.close()
-    assert got == json.loads(RECORDED.read_text())[name]
+    assert got == recorded[name]
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])

@@ -50,6 +50,7 @@ TABLE_METRICS = [
     ("violation_rate", "Safety violations (% of steps)", 100.0),
     ("violation_episodes", "Episodes with a violation (%)", 100.0),
     ("uphill_energy_share", "Uphill share of energy", 1.0),
+    ("oracle_uphill_energy_share", "Uphill share of energy, grid-optimal route (same episodes)", 1.0),
     ("spearman_d_oracle", "Spearman(d, oracle cost)", 1.0),
     ("spearman_route_oracle", "Spearman(route cost, oracle cost)", 1.0),
 ]

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from scipy import stats
 
-__all__ = ["mean_ci", "format_mean_ci"]
+__all__ = ["mean_ci", "format_mean_ci", "format_interval"]
 
 
 def mean_ci(values, confidence: float = 0.95) -> tuple[float, float, int]:
@@ -42,3 +42,12 @@ def format_mean_ci(values, digits: int = 1) -> str:
     if n == 1:
         return f"{m:.{digits}f} (n=1)"
     return f"{m:.{digits}f} ± {h:.{digits}f} (n={n})"
+
+
+def format_interval(lo: float, hi: float, digits: int = 3) -> str:
+    """``"[-0.120, +0.034]"``, signed; ``"n/a"`` when the interval is undefined (NaN: nothing to resample).
+
+    >>> format_interval(-0.12, 0.0344), format_interval(float("nan"), float("nan"))
+    ('[-0.120, +0.034]', 'n/a')
+    """
+    return "n/a" if math.isnan(lo) or math.isnan(hi) else f"[{lo:+.{digits}f}, {hi:+.{digits}f}]"

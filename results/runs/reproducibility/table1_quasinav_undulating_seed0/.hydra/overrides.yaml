@@ -1,0 +1,4 @@
+- experiment=table1
+- scenario=undulating
+- algo=quasinav
+- seed=0

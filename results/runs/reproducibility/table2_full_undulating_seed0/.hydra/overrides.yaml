@@ -1,0 +1,4 @@
+- experiment=table2
+- scenario=undulating
+- ablation=full
+- seed=0

@@ -1,0 +1,4 @@
+- seed=1
+- scenario=hill
+- algo=ppo
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=hill
+- algo=htron_style
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=hill
+- algo=ganav_style
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=hill
+- algo=cpo
+- experiment=table1

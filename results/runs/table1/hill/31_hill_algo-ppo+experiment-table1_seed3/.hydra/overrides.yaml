@@ -1,0 +1,4 @@
+- seed=3
+- scenario=hill
+- algo=ppo
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=1
+- scenario=hill
+- algo=qrl
+- experiment=table1

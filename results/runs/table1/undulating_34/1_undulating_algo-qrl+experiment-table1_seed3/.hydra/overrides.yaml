@@ -1,0 +1,4 @@
+- seed=3
+- scenario=undulating
+- algo=qrl
+- experiment=table1

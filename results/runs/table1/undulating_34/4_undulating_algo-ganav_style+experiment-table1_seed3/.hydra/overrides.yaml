@@ -1,0 +1,4 @@
+- seed=3
+- scenario=undulating
+- algo=ganav_style
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=undulating
+- algo=cpo
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=4
+- scenario=undulating
+- algo=quasinav
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=4
+- scenario=undulating
+- algo=qrl
+- experiment=table1
