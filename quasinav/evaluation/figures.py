@@ -117,7 +117,7 @@ def trajectories_figure(panels: dict[str, tuple[object, dict, tuple | None]]) ->
 def energy_breakdown_figure(panels: dict[str, dict[str, dict[str, float]]]) -> Figure:
     """One panel per key of ``panels`` (a scenario), each a dict label -> {term: energy}, in units of the
     grid-optimal route's energy: one stacked horizontal bar per label, the optimum's total (1) dashed."""
-    fig = _new_figure((6.4 * max(len(panels), 1), 0.9 + 0.42 * max(len(b) for b in panels.values())))
+    fig = _new_figure((6.4 * max(len(panels), 1), 1.5 + 0.42 * max(len(b) for b in panels.values())))
     for k, (name, bars) in enumerate(panels.items()):
         ax = fig.add_subplot(1, len(panels), k + 1)
         terms = list(dict.fromkeys(t for b in bars.values() for t in b))
@@ -130,7 +130,7 @@ def energy_breakdown_figure(panels: dict[str, dict[str, dict[str, float]]]) -> F
         ax.set_yticks(range(len(bars)), list(bars), fontsize=7)
         ax.invert_yaxis()
         ax.set(title=name, xlabel="energy / grid-optimal route's (episodes reached)")
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.08), ncol=len(terms), frameon=False)
     fig.tight_layout()
     return fig
 
