@@ -18,7 +18,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from quasinav.analysis.aggregate import group_runs, load_runs, parse_selection
+from quasinav.analysis.aggregate import load_runs, parse_selection, runs_of_seed
 from quasinav.analysis.driving_gap import TERMS, reached_totals, run_gaps
 from quasinav.analysis.reports import machine_description, write_report
 from quasinav.cli.arguments import add_run_inputs
@@ -50,19 +50,17 @@ def main(argv=None) -> None:
              "the first method's reached episodes (a planned route has no acceleration or turning term).", ""]
     panels: dict[str, dict[str, dict[str, float]]] = {}
     try:
-        groups = group_runs(load_runs(args.inputs, select=parse_selection(args.select)))
-        for (scenario, label), runs in groups.items():
-            seeded = [r for r in runs if int(r["config"]["seed"]) == args.seed]
-            if not seeded:
-                continue
-            try:
-                driven, oracle, reached = breakdown(seeded[0]["run_dir"])
-            except ValueError:  # reached no goal: nothing to split
-                print(f"{scenario}, {label}: no held-out episode reached the goal (left out)")
-                continue
-            bars = panels.setdefault(scenario, {})
-            bars.setdefault(ORACLE, oracle)  # the first method's reached episodes price the reference bar
-            bars[f"{label} ({reached} reached)"] = driven
+        seeded = runs_of_seed(load_runs(args.inputs, select=parse_selection(args.select)), args.seed)
+        for scenario, runs in seeded.items():
+            for label, run in runs.items():
+                try:
+                    driven, oracle, reached = breakdown(run["run_dir"])
+                except ValueError:  # reached no goal: nothing to split
+                    print(f"{scenario}, {label}: no held-out episode reached the goal (left out)")
+                    continue
+                bars = panels.setdefault(scenario, {})
+                bars.setdefault(ORACLE, oracle)  # the first method's reached episodes price the reference bar
+                bars[f"{label} ({reached} reached)"] = driven
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"energy_breakdown: {err}") from err
     if not panels:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quasinav.analysis.aggregate import group_runs, load_runs, parse_selection
+from quasinav.analysis.aggregate import load_runs, parse_selection, runs_of_seed
 from quasinav.cli.arguments import add_run_inputs
 from quasinav.config.compose import run_config
 from quasinav.evaluation.figures import save_figure, trajectories_figure
@@ -60,12 +60,7 @@ def main(argv=None) -> None:
     if args.episode < 0:
         parser.error(f"--episode {args.episode}: must be >= 0")
     try:
-        groups = group_runs(load_runs(args.inputs, select=parse_selection(args.select)))
-        by_scenario: dict[str, dict[str, dict]] = {}
-        for (scenario, label), runs in groups.items():
-            seeded = [r for r in runs if int(r["config"]["seed"]) == args.seed]
-            if seeded:
-                by_scenario.setdefault(scenario, {})[label] = seeded[0]
+        by_scenario = runs_of_seed(load_runs(args.inputs, select=parse_selection(args.select)), args.seed)
         if not by_scenario:
             raise ValueError(f"no run of seed {args.seed} below {', '.join(map(str, args.inputs))}")
         panels = {f"{name}, held-out episode {args.episode} (seed-{args.seed} runs)": scenario_panel(runs, args.episode)

@@ -34,7 +34,7 @@ from quasinav.evaluation.records import dumps, read_json
 from quasinav.training.provenance import PROVENANCE
 from quasinav.training.run_logger import read_metrics
 
-__all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "parse_selection", "group_runs",
+__all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "parse_selection", "group_runs", "runs_of_seed",
            "write_tables",
            "write_runs_csv", "run_wall_s", "variant_settings", "plot_learning_curves", "plot_ablation_bars", "plot_success_vs_violation"]
 
@@ -245,6 +245,17 @@ def group_runs(runs) -> dict[tuple[str, str], list[dict]]:
         groups.setdefault((scenario, f"{algo} ({details})" if details else algo), []).append(run)
     return dict(sorted(groups.items(), key=lambda item: (item[0][0], not item[0][1].startswith("quasinav"),
                                                          item[0][1])))
+
+
+def runs_of_seed(runs, seed: int) -> dict[str, dict[str, dict]]:
+    """``{scenario: {variant label: run}}``: each variant's run of ``seed`` (as :func:`group_runs` groups and
+    names them), for the figures that draw one run per method."""
+    out: dict[str, dict[str, dict]] = {}
+    for (scenario, label), rs in group_runs(runs).items():
+        seeded = [r for r in rs if int(r["config"]["seed"]) == seed]
+        if seeded:
+            out.setdefault(scenario, {})[label] = seeded[0]
+    return out
 
 
 def _evaluated(rs) -> str:
