@@ -258,6 +258,25 @@ def runs_of_seed(runs, seed: int) -> dict[str, dict[str, dict]]:
     return out
 
 
+def _provenance_line(runs) -> str:
+    """Seeds, training frames per run (range and median of the runs that train) and the CPUs the runs ran on
+    (from their ``provenance.json``), for a table's header."""
+    seeds = sorted({int(r["config"]["seed"]) for r in runs})
+    frames = np.array([int(r.get("frames", 0)) for r in runs])
+    trained = frames[frames > 0]
+    frame_text = (f"{trained.min():,}-{trained.max():,} training frames per run (median {int(np.median(trained)):,})"
+                  if trained.size else "no training")
+    if trained.size < frames.size:
+        frame_text += f", {frames.size - trained.size} run(s) training nothing"
+    cpus: dict[str, int] = {}
+    for r in runs:
+        p = r["provenance"] or {}
+        cpu = f"{p['cpu']} ({p['cpu_capability']})" if "cpu" in p else "CPU unrecorded"
+        cpus[cpu] = cpus.get(cpu, 0) + 1
+    return (f"{len(runs)} runs, seeds {seeds}; {frame_text}; run on "
+            + ", ".join(f"{cpu}: {n}" for cpu, n in sorted(cpus.items())))
+
+
 def _evaluated(rs) -> str:
     """``"10 × pybullet"``: the episodes and backend of each run's evaluation (all distinct ones)."""
     return ", ".join(sorted({f"{r['episodes']} × {r['backend']}" for r in rs}))
@@ -272,12 +291,10 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
     scenarios = list(dict.fromkeys(k[0] for k in groups))
     variants = list(dict.fromkeys(k[1] for k in groups))
     algos = list(dict.fromkeys(str(r["config"]["algo.name"]) for r in runs))
-    seeds = sorted({r["config"]["seed"] for r in runs})
-    frames = sorted({r.get("frames", 0) for r in runs})
     header = [
         f"Command: `{command}`",
-        f"Machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()}; seeds {seeds}; "
-        f"training frames {frames}; evaluations used: {', '.join(sorted({r['evaluation'] for r in runs}))} "
+        f"Tabulated on {platform.machine()}, {os.cpu_count()} cores, {platform.system()}; {_provenance_line(runs)}; "
+        f"evaluations used: {', '.join(sorted({r['evaluation'] for r in runs}))} "
         f"(\"train\": the run's own, a time: a quasinav-eval re-evaluation).",
         "Variants: runs grouped by every config.yaml setting that differs between them (seed and "
         f"{', '.join(RESUME_INSENSITIVE)} aside), named by the settings that tell them apart.",
