@@ -17,8 +17,6 @@ asymmetry is given per scenario: the median over pairs of E*(B -> A) / E*(A -> B
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +24,7 @@ import numpy as np
 from quasinav.analysis.aggregate import group_runs, load_runs, parse_selection
 from quasinav.analysis.confidence import format_interval, mean_ci
 from quasinav.analysis.paired import paired_difference, same_straight_line, seed_means
-from quasinav.analysis.reports import machine_description, write_report
+from quasinav.analysis.reports import report_header, script_command, write_report
 from quasinav.cli.arguments import add_run_inputs
 
 
@@ -58,9 +56,9 @@ def main(argv=None) -> None:
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"asymmetry: {err}\n(reverse-evaluate runs first: quasinav-eval run_dir=<run> "
                          "eval.reverse=true)") from err
-    command = shlex.join(["python", "scripts/asymmetry.py", *(argv if argv is not None else sys.argv[1:])])
+    command = script_command(__file__, argv)
     lines = ["# Asymmetric-cost handling: every held-out pair driven A -> B and B -> A", "",
-             f"Command: `{command}`  ", f"Machine: {machine_description()}  ",
+             *report_header(command),
              f"Runs: {len(runs)} with a reverse evaluation, from {', '.join(f'`{p}`' for p in args.inputs)}.", "",
              "A -> B is each run's evaluation of the held-out pairs as drawn, B -> A its `eval.reverse=true` "
              "re-evaluation of the same pairs (same terrains, start and goal swapped, checked by straight-line "

@@ -11,12 +11,10 @@ Last line: ``driven_over_oracle_energy: <sum of driven terms / sum of oracle ter
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
 
 from quasinav.analysis.driving_gap import TERMS, reached_totals, run_gaps
-from quasinav.analysis.reports import machine_description, write_report
+from quasinav.analysis.reports import machine_description, script_command, write_report
 from quasinav.costs import EnergyModel
 
 
@@ -33,7 +31,7 @@ def main(argv=None) -> None:
     reached = [g for _, g in gaps if g["reached"]]
     driven, oracle = (sum(total[s][k] for k in TERMS) for s in ("driven", "oracle"))
     excess = driven - oracle
-    command = shlex.join(["python", "scripts/driving_gap.py", *(argv if argv is not None else sys.argv[1:])])
+    command = script_command(__file__, argv)
     lines = ["# Where the energy goes: driven episodes vs the grid-optimal route", "", f"- command: `{command}`",
              f"- machine: {machine_description()}",
              f"- run: `{args.run}` ({cfg.scenario.name}, {cfg.algo.name}, ablation {cfg.ablation}, seed {cfg.seed}); "

@@ -14,13 +14,11 @@ archives keep none). Writes the PNG and the same numbers as a markdown table bes
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
 
 from quasinav.analysis.aggregate import load_runs, parse_selection, runs_of_seed
 from quasinav.analysis.driving_gap import TERMS, reached_totals, run_gaps
-from quasinav.analysis.reports import machine_description, write_report
+from quasinav.analysis.reports import report_header, script_command, write_report
 from quasinav.cli.arguments import add_run_inputs
 from quasinav.evaluation.figures import energy_breakdown_figure, save_figure
 
@@ -42,9 +40,9 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0, help="each method's run of this seed is priced")
     parser.add_argument("--out", type=Path, required=True, help="the PNG to write (and its .md table)")
     args = parser.parse_args(argv)
-    command = shlex.join(["python", "scripts/energy_breakdown.py", *(argv if argv is not None else sys.argv[1:])])
+    command = script_command(__file__, argv)
     lines = ["# Where each method's energy goes, in units of the grid-optimal route's energy", "",
-             f"Command: `{command}`  ", f"Machine: {machine_description()}  ",
+             *report_header(command),
              f"Each method's run of seed {args.seed}, over its held-out episodes that reached the goal, in units of "
              "the grid-optimal energy of those episodes; the first row splits the grid-optimal route's energy over "
              "the first method's reached episodes (a planned route has no acceleration or turning term).", ""]

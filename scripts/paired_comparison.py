@@ -20,14 +20,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import shlex
-import sys
 from pathlib import Path
 
 from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, parse_selection, variant_settings
 from quasinav.analysis.confidence import format_interval, mean_ci
 from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference, seed_means
-from quasinav.analysis.reports import machine_description, write_report
+from quasinav.analysis.reports import report_header, script_command, write_report
 from quasinav.cli.arguments import add_run_inputs
 
 HEADLINE = "oracle_energy_ratio"
@@ -69,11 +67,11 @@ def main(argv=None) -> None:
     for name in (args.a, *args.b):
         if name not in values:
             raise SystemExit(f"no run with {args.key}={name} below {inputs} (found: {', '.join(sorted(values))})")
-    command = shlex.join(["python", "scripts/paired_comparison.py", *(argv if argv is not None else sys.argv[1:])])
+    command = script_command(__file__, argv)
     scenarios = sorted({r["config"][SCENARIO_KEY] for r in runs})
     compared = [r for r in runs if str(r["config"].get(args.key)) in (args.a, *args.b)]
     lines = [f"# Paired held-out comparison: {args.key}={args.a} against {', '.join(args.b)}", "",
-             f"Command: `{command}`  ", f"Machine: {machine_description()}  ",
+             *report_header(command),
              f"Runs: {len(compared)} from {inputs}; each scenario's runs of one seed evaluate on the same "
              "held-out PyBullet episodes (checked: the same grid-optimal energies).  ",
              f"Other settings that differ between the compared runs: "

@@ -15,14 +15,12 @@ Last line: ``constraint_active_share_pi_after_5: <share of pi iterations > 5 wit
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from quasinav.analysis.aggregate import find_runs, load_runs, write_tables
-from quasinav.analysis.reports import machine_description
+from quasinav.analysis.reports import machine_description, script_command
 from quasinav.analysis.safety_binding import binding_rows, plot_binding, write_binding, write_safety_report
 
 
@@ -36,7 +34,7 @@ def main(argv=None) -> None:
         raise SystemExit(f"no CPO-family run (metrics.csv with cpo/case) below {args.inputs}")
     print(f"wrote {write_binding(rows, args.out / 'binding.csv')} ({len(rows)} rows)")
     print(f"wrote {plot_binding(rows, args.out / 'violation_vs_iteration.png')}")
-    command = shlex.join(["python", "scripts/safety_binding.py", *(argv if argv is not None else sys.argv[1:])])
+    command = script_command(__file__, argv)
     runs = load_runs(args.inputs)
     for path in write_tables(runs, args.out, command):
         print(f"wrote {path}")
