@@ -10,7 +10,7 @@ from scipy import stats
 
 from omegaconf import OmegaConf
 
-from quasinav.analysis.aggregate import evaluations, group_runs, load_runs, parse_selection
+from quasinav.analysis.aggregate import ADDED_SETTINGS, evaluations, group_runs, load_runs, parse_selection
 from quasinav.cli.aggregate import main as aggregate_main
 from quasinav.config.compose import compose_config
 from quasinav.evaluation.records import read_json, write_json
@@ -178,6 +178,22 @@ def test_runs_differing_in_any_setting_are_separate_variants_named_by_it(tmp_pat
     _fake_run(tmp_path / "again", ["experiment=smoke", "tightening=none", "iterations=9"], 0, 0.5, 100.0, 0.0)
     with pytest.raises(ValueError, match="same settings and seed"):
         group_runs(load_runs(tmp_path))
+
+
+def test_a_run_made_before_a_setting_existed_counts_as_that_settings_default(tmp_path):
+    """Archived runs lack the settings added since; each added setting's default does what they did, so they join
+    the new runs at that default and stay apart from the new runs that change it."""
+    old = _fake_run(tmp_path / "archived", [], 0, 0.5, 100.0, 0.0)
+    config = OmegaConf.load(old / "config.yaml")
+    for key in ADDED_SETTINGS:
+        group, name = key.split(".")
+        del config[group][name]
+    OmegaConf.save(config, old / "config.yaml")
+    _fake_run(tmp_path / "new", [], 1, 0.5, 100.0, 0.0)
+    _fake_run(tmp_path / "new", ["algo.pursuit_turn_gain=1.0"], 0, 0.5, 100.0, 0.0)
+    groups = group_runs(load_runs(tmp_path))
+    assert {label: sorted(r["config"]["seed"] for r in rs) for (_, label), rs in groups.items()} == {
+        "quasinav (algo.pursuit_turn_gain=2.0)": [0, 1], "quasinav (algo.pursuit_turn_gain=1.0)": [0]}
 
 
 def test_the_latest_evaluation_of_a_run_counts_unless_one_is_chosen(tmp_path):

@@ -221,3 +221,34 @@ def test_local_frame_edge_weights_are_the_models_distances_along_each_edge(hill)
         direct = model.distance(g.states[g.src], g.states[g.dst]).double().numpy()
     direct = direct * (g.lengths.sum() / direct.sum())
     np.testing.assert_allclose(guide.edge_weights(0), direct, rtol=1e-5)
+
+
+def test_interpolated_steering_moves_continuously_and_matches_the_nearest_node_on_a_node(hill):
+    """Without interpolation the steering point jumps where the nearest node changes; the blend of the four
+    surrounding nodes' points moves in steps no bigger than the robot's, and on a node it is that node's."""
+    nearest, blended = (RouteGuidance([hill], mode="oracle", interpolate=flag) for flag in (False, True))
+    for guide in (nearest, blended):
+        _plan(guide, hill.goal)
+    x0, y0 = nearest.origin[0] + 40 * nearest.step, nearest.origin[1] + 30 * nearest.step
+    xs = x0 + torch.linspace(0.0, 3 * nearest.step, 61)
+
+    def points(guide):
+        pose = torch.stack([xs, torch.full_like(xs, y0), torch.zeros_like(xs), torch.zeros_like(xs)], -1)
+        # body frame at yaw 0 is the world frame: the point is pose + lookahead * route_vector
+        return pose[:, :2] + guide.lookahead * torch.stack([guide(_pose(p[:2].tolist()))["route_vector"][0]
+                                                            for p in pose])
+
+    step = float(xs[1] - xs[0])
+    jumps_nearest = (points(nearest).diff(dim=0).norm(dim=-1)).max()
+    jumps_blended = (points(blended).diff(dim=0).norm(dim=-1)).max()
+    assert jumps_nearest > 5 * step and jumps_blended < 5 * step
+    on_node = _pose([float(x0), float(y0)])
+    torch.testing.assert_close(blended(on_node.clone())["route_vector"], nearest(on_node.clone())["route_vector"],
+                               atol=1e-4, rtol=0)
+
+
+def test_the_pursuit_prior_turns_at_its_gain():
+    low, high = torch.tensor([-1.0, -2.0]), torch.tensor([1.0, 2.0])
+    steer = torch.tensor([[1.0, 0.3]])
+    turns = [PursuitPrior(torch.nn.Identity(), low, high, turn_gain=gain).prior(steer)[0, 1] for gain in (1.0, 2.0)]
+    assert turns[0] == pytest.approx(math.atan2(0.3, 1.0)) and turns[1] == pytest.approx(2 * float(turns[0]))

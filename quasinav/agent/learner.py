@@ -96,7 +96,8 @@ class Learner:
         self.prepare = TensorDictSequential(*([self.features] if self.features else []),
                                             Concat(in_keys, "policy_input"))
         self._route_settings = dict(stride=a.route_stride, lookahead=a.route_lookahead,
-                                    margin_deg=a.route_margin_deg, state_scale=QM_SCALE)
+                                    margin_deg=a.route_margin_deg, state_scale=QM_SCALE,
+                                    interpolate=a.route_interpolate)
         self.guidance = self._guidance(scenarios) if self.route != "none" else None
         self.observation_keys, self.input_keys = _reads_and_writes([*([self.guidance] if self.guidance else []),
                                                                     *self.prepare])

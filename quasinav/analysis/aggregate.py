@@ -208,12 +208,17 @@ def _text(value) -> str:
 LABEL_KEYS = ("seed", "experiment")
 
 
+# settings added after runs were made and archived, each with the value that does what runs without it did
+ADDED_SETTINGS = {"algo.route_interpolate": "false", "algo.pursuit_turn_gain": "2.0"}
+
+
 def variant_settings(run: dict) -> dict[str, str]:
     """The settings that make a variant: all of config.yaml but :data:`LABEL_KEYS` and the resume-insensitive
-    keys. Runs of two presets with the same settings are one variant, so one sweep's runs can serve another's
-    table."""
-    return {k: _text(v) for k, v in run["config"].items()
-            if k not in LABEL_KEYS and k.split(".")[0] not in RESUME_INSENSITIVE}
+    keys, with :data:`ADDED_SETTINGS` filled in where a run predates them. Runs of two presets with the same
+    settings are one variant, so one sweep's runs can serve another's table."""
+    settings = {k: _text(v) for k, v in run["config"].items()
+                if k not in LABEL_KEYS and k.split(".")[0] not in RESUME_INSENSITIVE}
+    return {**ADDED_SETTINGS, **settings}
 
 
 def _distinguishing(keys: list[str], variants: set[tuple]) -> list[int]:

@@ -216,8 +216,10 @@ class AlgoConfig:
     route: RouteMode = RouteMode.none
     # residual actor on a pure-pursuit prior towards the route point (or the goal without a route)
     pursuit_prior: bool = True
+    pursuit_turn_gain: float = 2.0  # the prior's turn rate (rad/s) per rad of bearing to the steering point
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
+    route_interpolate: bool = False  # steer to the blend of the 4 nearest nodes' points (continuous), not the nearest's
     route_margin_deg: float = 0.0  # the route keeps this far inside the slope / pitch / roll limits (ablation=safe_margin: 5)
     # htron_style (quasinav.agent.algorithms.htron_style): heavy-tailed REINFORCE
     student_t_df: float = 1.0  # the policy's Student-t degrees of freedom: 1 (Cauchy) or 2 (closed-form tails)
@@ -239,7 +241,7 @@ class AlgoConfig:
         _open_unit("algo.cost_limit", self.cost_limit)
         for key in ("target_kl", "fvp_subsample", "critic_lr", "actor_lr", "clip_epsilon", "lagrangian_lr", "hidden",
                     "critic_epochs", "ppo_epochs", "minibatch_size", "route_stride", "route_lookahead",
-                    "shaping_weight"):
+                    "shaping_weight", "pursuit_turn_gain"):
             _positive(f"algo.{key}", getattr(self, key))
         _non_negative("algo.route_margin_deg", self.route_margin_deg)
         if self.student_t_df not in TAIL_DFS:

@@ -100,6 +100,9 @@ class RouteGuidance(TensorDictModuleBase):
         lookahead: metres along the route to the steering point.
         margin_deg: the graph keeps slopes, pitches and side-slopes this many degrees inside the safety
             limits (a route on the limit is violated by any tracking error).
+        interpolate: steer to the bilinear blend of the four surrounding nodes' steering points, which moves
+            continuously with the robot, instead of the nearest node's, which jumps as the nearest node changes
+            (each jump turns the robot, and turning costs skid-steer energy per radian).
         state_scale: metres per ``qm_state`` position unit
             (:data:`~quasinav.transforms.quasimetric_state.QM_SCALE`).
 
@@ -112,7 +115,8 @@ class RouteGuidance(TensorDictModuleBase):
     out_keys = ["route_vector", "route_cost"]
 
     def __init__(self, scenarios, mode: str = "learned", quasimetric=None, *, stride: int = 2,
-                 lookahead: float = 2.0, margin_deg: float = 0.0, state_scale: float = QM_SCALE):
+                 lookahead: float = 2.0, margin_deg: float = 0.0, state_scale: float = QM_SCALE,
+                 interpolate: bool = False):
         super().__init__()
         if mode not in ROUTE_MODES:
             raise ValueError(f"route mode must be one of {ROUTE_MODES}, got {mode!r}")
@@ -123,7 +127,7 @@ class RouteGuidance(TensorDictModuleBase):
         if not 0 <= margin_deg < min(getattr(sc.safety, k) for sc in scenarios for k in _LIMITS):
             raise ValueError(f"margin_deg must be >= 0 and below every safety limit, got {margin_deg}")
         self.mode, self.quasimetric, self.lookahead = mode, quasimetric, lookahead
-        self.stride, self.margin_deg = stride, margin_deg
+        self.stride, self.margin_deg, self.interpolate = stride, margin_deg, interpolate
         self.goal_radius = scenarios[0].goal_radius
         inputs = quasimetric.inputs if quasimetric is not None else "position"
         state = QuasimetricState(scenarios, inputs, state_scale)
@@ -195,6 +199,22 @@ class RouteGuidance(TensorDictModuleBase):
         j = torch.round((xy[..., 1] - self.origin[1]) / self.step).long().clamp(0, self.grid[1] - 1)
         return i * self.grid[1] + j
 
+    def _blended_targets(self, rows: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
+        """Steering points ``(..., 2)`` at world points ``xy``: the bilinear blend of the four surrounding nodes'."""
+        blended = torch.zeros_like(xy)
+        corners, weights = [], []
+        for axis in (0, 1):
+            f = ((xy[..., axis] - self.origin[axis]) / self.step).clamp(0, self.grid[axis] - 1)
+            low = f.floor().long().clamp(max=self.grid[axis] - 2)
+            corners.append(low)
+            weights.append(f - low)
+        for di in (0, 1):
+            for dj in (0, 1):
+                w = (weights[0] if di else 1 - weights[0]) * (weights[1] if dj else 1 - weights[1])
+                node = (corners[0] + di) * self.grid[1] + corners[1] + dj
+                blended += w.unsqueeze(-1) * self.targets[rows, node]
+        return blended
+
     def plan(self, map_ids: torch.Tensor, goals: torch.Tensor) -> None:
         """Plan every env's route: env ``i`` on map ``map_ids[i]`` to ``goals[i]`` (x, y)."""
         keys = [(k, tuple(goal)) for k, goal in zip(map_ids.tolist(), goals.cpu().double().tolist())]
@@ -219,7 +239,8 @@ class RouteGuidance(TensorDictModuleBase):
             raise ValueError(f"planned for {n} envs, got a batch of {tuple(pose.shape[:-1])}")
         node = self.node_of(pose[..., :2])
         rows = torch.arange(n).view(n, *([1] * (node.dim() - 1))).expand_as(node)
-        offset = self.targets[rows, node] - pose[..., :2]
+        target = self._blended_targets(rows, pose[..., :2]) if self.interpolate else self.targets[rows, node]
+        offset = target - pose[..., :2]
         c, s = torch.cos(pose[..., 3]), torch.sin(pose[..., 3])
         body = torch.stack([c * offset[..., 0] + s * offset[..., 1], -s * offset[..., 0] + c * offset[..., 1]], -1)
         tensordict.set("route_vector", body / self.lookahead)
