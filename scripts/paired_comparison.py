@@ -22,7 +22,7 @@ import argparse
 import math
 from pathlib import Path
 
-from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, parse_selection, variant_settings
+from quasinav.analysis.aggregate import SCENARIO_KEY, UNSET, load_runs, parse_selection, setting_of, variant_settings
 from quasinav.analysis.confidence import format_interval, mean_ci
 from quasinav.analysis.paired import PAIRED_METRICS, episodes_by_seed, paired_difference, seed_means
 from quasinav.analysis.reports import report_header, script_command, write_report
@@ -63,13 +63,13 @@ def main(argv=None) -> None:
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(str(err)) from err
     inputs = ", ".join(f"`{p}`" for p in args.inputs) + "".join(f" with {s}" for s in args.select or [])
-    values = {str(r["config"].get(args.key)) for r in runs}
+    values = {setting_of(r["config"], args.key) for r in runs}
     for name in (args.a, *args.b):
         if name not in values:
             raise SystemExit(f"no run with {args.key}={name} below {inputs} (found: {', '.join(sorted(values))})")
     command = script_command(__file__, argv)
     scenarios = sorted({r["config"][SCENARIO_KEY] for r in runs})
-    compared = [r for r in runs if str(r["config"].get(args.key)) in (args.a, *args.b)]
+    compared = [r for r in runs if setting_of(r["config"], args.key) in (args.a, *args.b)]
     lines = [f"# Paired held-out comparison: {args.key}={args.a} against {', '.join(args.b)}", "",
              *report_header(command),
              f"Runs: {len(compared)} from {inputs}; each scenario's runs of one seed evaluate on the same "
@@ -83,7 +83,7 @@ def main(argv=None) -> None:
     headline = {}
     for scenario in scenarios:
         pick = lambda name: episodes_by_seed(  # noqa: E731
-            runs, lambda r: r["config"][SCENARIO_KEY] == scenario and str(r["config"].get(args.key)) == name)
+            runs, lambda r: r["config"][SCENARIO_KEY] == scenario and setting_of(r["config"], args.key) == name)
         a = pick(args.a)
         for b_name in args.b:
             b = pick(b_name)

@@ -10,7 +10,8 @@ from scipy import stats
 
 from omegaconf import OmegaConf
 
-from quasinav.analysis.aggregate import ADDED_SETTINGS, evaluations, group_runs, load_runs, parse_selection
+from quasinav.analysis.aggregate import (ADDED_SETTINGS, evaluations, group_runs, load_runs, parse_selection,
+                                         setting_of)
 from quasinav.cli.aggregate import main as aggregate_main
 from quasinav.config.compose import compose_config
 from quasinav.evaluation.records import read_json, write_json
@@ -194,6 +195,9 @@ def test_a_run_made_before_a_setting_existed_counts_as_that_settings_default(tmp
     groups = group_runs(load_runs(tmp_path))
     assert {label: sorted(r["config"]["seed"] for r in rs) for (_, label), rs in groups.items()} == {
         "quasinav (algo.pursuit_turn_gain=2.0)": [0, 1], "quasinav (algo.pursuit_turn_gain=1.0)": [0]}
+    selected = load_runs(tmp_path, select={"algo.pursuit_turn_gain": "2.0", "algo.route_interpolate": "false"})
+    assert sorted(Path(r["run_dir"]).parent.name for r in selected) == ["archived", "new"]
+    assert setting_of(selected[0]["config"], "algo.no_such_key") == "unset"
 
 
 def test_the_latest_evaluation_of_a_run_counts_unless_one_is_chosen(tmp_path):

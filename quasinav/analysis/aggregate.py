@@ -35,6 +35,7 @@ from quasinav.training.provenance import PROVENANCE
 from quasinav.training.run_logger import read_metrics
 
 __all__ = ["find_runs", "archive_runs", "ARCHIVED", "evaluations", "load_runs", "parse_selection", "group_runs", "runs_of_seed",
+           "setting_of", "ADDED_SETTINGS",
            "write_tables",
            "write_runs_csv", "run_wall_s", "variant_settings", "plot_learning_curves", "plot_ablation_bars", "plot_success_vs_violation"]
 
@@ -147,7 +148,7 @@ def load_runs(roots, evaluation: str = "latest", select: dict[str, str] | None =
     runs = []
     for run_dir in _runs_once(roots):
         config = flatten(OmegaConf.load(run_dir / "config.yaml"))
-        if any(_text(config.get(key, UNSET)) != value for key, value in select.items()):
+        if any(setting_of(config, key) != value for key, value in select.items()):
             continue
         chosen = _chosen_evaluation(run_dir, evaluation)
         if chosen is None:
@@ -210,6 +211,12 @@ LABEL_KEYS = ("seed", "experiment")
 
 # settings added after runs were made and archived, each with the value that does what runs without it did
 ADDED_SETTINGS = {"algo.route_interpolate": "false", "algo.pursuit_turn_gain": "2.0"}
+
+
+def setting_of(config: dict, key: str) -> str:
+    """One setting of a run's flattened config as the tables and ``--select`` spell it (``true``, ``2.0``), the
+    :data:`ADDED_SETTINGS` default where the run predates the setting, :data:`UNSET` where it has no such key."""
+    return _text(config[key]) if key in config else ADDED_SETTINGS.get(key, UNSET)
 
 
 def variant_settings(run: dict) -> dict[str, str]:
