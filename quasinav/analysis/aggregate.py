@@ -27,7 +27,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from quasinav.analysis.confidence import format_mean_ci, mean_ci
-from quasinav.analysis.paper_numbers import PAPER_NAMES, PAPER_TABLE1
+from quasinav.analysis.paper_numbers import PAPER_NAMES, PAPER_TABLE1, PAPER_TABLE2
 from quasinav.config.compose import RESUME_INSENSITIVE, flatten
 from quasinav.evaluation.figures import bars_figure, learning_curves_figure, save_figure, success_violation_figure
 from quasinav.evaluation.records import dumps, read_json
@@ -368,6 +368,14 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
                 md2.append(f"| {variant} | {_evaluated(rs)} | " + " | ".join(
                     format_mean_ci([r["metrics"].get(k, np.nan) * scale for r in rs], digits)
                     for k, _, scale, digits in ablation_cols) + " |")
+        md2.append("")
+    reported = [a for a in PAPER_TABLE2 if a in {str(r["config"]["ablation"]) for r in runs}]
+    if reported:
+        md2 += ["## The paper's Table II (reported, quoted, not reproduced)", "",
+                "One row per configuration over all of its scenarios; its J/m does not say which metre.", "",
+                "| configuration | Success Rate (%) | Energy (J/m) | Safety Violations (%) |", "|---|---|---|---|"]
+        md2 += [f"| paper's {a} | " + " | ".join(f"{v:.1f}" for v in PAPER_TABLE2[a].values()) + " |"
+                for a in reported]
         md2.append("")
     paths.append(out / "table_ablations.md")
     paths[-1].write_text("\n".join(md2))

@@ -5,11 +5,13 @@ magnitude compare.
 
 >>> PAPER_TABLE1["success_rate"]["quasinav"]["hill"]
 93.2
+>>> PAPER_TABLE2["no_tightening"]["violation_rate"]
+4.2
 """
 
 from __future__ import annotations
 
-__all__ = ["PAPER_TABLE1", "PAPER_NAMES"]
+__all__ = ["PAPER_TABLE1", "PAPER_NAMES", "PAPER_TABLE2"]
 
 _SCENARIOS = ("undulating", "hill", "directional")
 # the paper's method names for our algorithms (ours re-implement or approximate theirs: see the README)
@@ -26,3 +28,8 @@ _REPORTED = {  # metric key of eval.json -> method -> (undulating, hill, directi
 }
 PAPER_TABLE1 = {metric: {algo: dict(zip(_SCENARIOS, values)) for algo, values in by_algo.items()}
                 for metric, by_algo in _REPORTED.items()}
+
+# its Table II (tab:ablation), one row per configuration over all its scenarios, by our ablation names
+PAPER_TABLE2 = {ablation: dict(zip(("success_rate", "energy_J_per_m", "violation_rate"), values))
+                for ablation, values in {"full": (94.7, 142.6, 2.1), "no_embedding": (85.3, 161.5, 5.7),
+                                         "no_tightening": (89.1, 145.3, 4.2)}.items()}

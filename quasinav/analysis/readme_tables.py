@@ -109,7 +109,7 @@ TABLE1 = Block(
 TABLE2 = Block(
     name="table2", csv="results/tables/table2/table_methods.csv", second_column="what changes",
     cell_title="success / energy ratio / unsafe steps (%)",
-    metrics=(*SUCCESS_ENERGY, ("violation_rate", 2)),
+    metrics=(*SUCCESS_ENERGY, ("violation_rate", 1)),
     rows=(("quasinav (ablation=full)", "`full`", "QuasiNav as defined: learned routes, CPO, PI tightening"),
           ("quasinav (ablation=no_embedding)", "`no_embedding`", "no quasimetric anywhere: plain critics, no shaping, no route"),
           ("quasinav (ablation=no_tightening)", "`no_tightening`", "the raw limit, no tightening"),
