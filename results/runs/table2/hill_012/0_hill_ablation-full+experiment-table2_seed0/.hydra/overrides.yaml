@@ -1,0 +1,4 @@
+- seed=0
+- scenario=hill
+- ablation=full
+- experiment=table2

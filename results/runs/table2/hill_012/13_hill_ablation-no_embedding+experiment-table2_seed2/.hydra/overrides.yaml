@@ -1,0 +1,4 @@
+- seed=2
+- scenario=hill
+- ablation=no_embedding
+- experiment=table2

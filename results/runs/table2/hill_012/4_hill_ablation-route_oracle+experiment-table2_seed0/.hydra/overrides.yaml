@@ -1,0 +1,4 @@
+- seed=0
+- scenario=hill
+- ablation=route_oracle
+- experiment=table2
