@@ -26,6 +26,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     text = args.readme.read_text()
     blocks = [b for b in BLOCKS if (ROOT / b.csv).is_file()]
+    for b in BLOCKS:
+        if b not in blocks:
+            print(f"{b.name}: left as it is ({b.csv} does not exist yet)")
     updated = replace_blocks(text, blocks, ROOT)
     if args.check:
         stale = updated != text

@@ -45,6 +45,7 @@ def test_group_options_select_what_they_name(group, field, options):
         ("algo.route=dijkstra", ConfigCompositionException, "algo.route"),
         ("algo.route_lookahead=0", ValueError, "algo.route_lookahead must be > 0"),
         ("algo.route_margin_deg=-1", ValueError, "algo.route_margin_deg"),
+        ("algo.pursuit_turn_gain=0", ValueError, "algo.pursuit_turn_gain must be > 0"),
         ("quasimetric.target=time", ConfigCompositionException, "quasimetric.target"),
         ("env.goal_bonus=-5", ValueError, "env.goal_bonus must be >= 0"),
         ("algo.fvp_subsample=0", ValueError, "algo.fvp_subsample must be > 0"),
@@ -57,6 +58,11 @@ def test_group_options_select_what_they_name(group, field, options):
 def test_bad_configs_fail_naming_the_key(override, error, message):
     with pytest.raises(error, match=message):
         compose_config("train", [override])
+
+
+def test_blending_the_steering_points_of_no_route_is_refused():
+    with pytest.raises(ValueError, match="algo.route_interpolate=true .* algo.route=none"):
+        compose_config("train", ["algo.route=none", "algo.route_interpolate=true"])
 
 
 def test_typo_in_an_ablation_file_fails(tmp_path):

@@ -20,7 +20,9 @@ def test_the_committed_readme_shows_what_the_committed_tables_hold():
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
     assert script.main(["--check"]) == 0, "README.md's tables differ from results/tables: run scripts/readme_tables.py"
-    assert all(f"<!-- {b.name} -->" in (ROOT / "README.md").read_text() for b in BLOCKS if (ROOT / b.csv).is_file())
+    readme = (ROOT / "README.md").read_text()
+    assert "<!-- table1 -->" in readme and all(f"<!-- {b.name} -->" in readme for b in BLOCKS
+                                               if (ROOT / b.csv).is_file())
 
 
 def test_a_cell_drops_the_interval_of_one_seed_and_says_when_fewer_seeds_reached():
@@ -42,14 +44,19 @@ def test_blocks_render_the_aggregated_csv_between_their_markers_only(tmp_path):
     cells = read_cells(tmp_path / "tables" / "table_methods.csv")
     assert cells[("quasinav (ablation=full)", "hill")]["success_rate"][::2] == (pytest.approx(80.0), 2)
     block = Block(name="t", csv="tables/table_methods.csv", second_column="reads", cell_title="success / ratio",
-                  metrics=METRICS, rows=(("quasinav (ablation=no_tightening)", "`no_tightening`", "map"),
-                                         ("quasinav (ablation=gone)", "`gone`", "-")))
+                  metrics=METRICS, rows=(("quasinav (ablation=no_tightening)", "`no_tightening`", "map"),))
     table = render(block, tmp_path)
     assert "| `no_tightening` | map | not run | 60 ± 127 / 1.10 ± 0.00 | not run |" in table
-    assert table.splitlines()[-1] == "| `gone` | - | not run | not run | not run |"
     text = "before\n<!-- t -->\nold table\n<!-- /t -->\nafter\n"
     updated = replace_blocks(text, [block], tmp_path)
     assert updated == f"before\n<!-- t -->\n{table}\n<!-- /t -->\nafter\n"
     assert replace_blocks(updated, [block], tmp_path) == updated
     with pytest.raises(ValueError, match="no '<!-- t -->'"):
         replace_blocks("no markers here", [block], tmp_path)
+    # a marker inside a line of prose is not a block's start: the prose stays
+    prose = "see <!-- t -->\nKEEP THIS PROSE\n<!-- t -->\nold\n<!-- /t -->\n"
+    assert replace_blocks(prose, [block], tmp_path) == f"see <!-- t -->\nKEEP THIS PROSE\n<!-- t -->\n{table}\n<!-- /t -->\n"
+    assert replace_blocks("<!-- t -->\n<!-- /t -->", [block], tmp_path) == f"<!-- t -->\n{table}\n<!-- /t -->"
+    renamed = Block(**{**block.__dict__, "rows": (("quasinav (ablation=renamed)", "`x`", "-"),)})
+    with pytest.raises(ValueError, match="no variant 'quasinav \\(ablation=renamed\\)'"):
+        render(renamed, tmp_path)

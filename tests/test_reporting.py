@@ -157,7 +157,7 @@ def test_aggregate_writes_tables_with_cis_and_figures(tmp_path, capsys):
     table = (tmp_path / "results" / "table_ablations.md").read_text()
     half = mean_ci([90.0, 80.0])[1]
     assert f"85.0 ± {half:.1f} (n=2)" in table and "| quasinav (ablation=no_tightening) | 4 × pybullet |" in table
-    assert "4 runs, seeds [0, 1]; 30-30 training frames per run (median 30); run on CPU unrecorded: 4" in table
+    assert "4 runs, seeds [0, 1]; 30 training frames per run; run on CPU unrecorded: 4" in table
     assert "| paper's full | 94.7 | 142.6 | 2.1 |" in table and "| paper's no_tightening | 89.1 |" in table
     assert "paper's no_embedding" not in table  # only the configurations the runs have
     summary = (tmp_path / "results" / "table_summary.md").read_text()

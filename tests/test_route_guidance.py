@@ -245,6 +245,17 @@ def test_interpolated_steering_moves_continuously_and_matches_the_nearest_node_o
     on_node = _pose([float(x0), float(y0)])
     torch.testing.assert_close(blended(on_node.clone())["route_vector"], nearest(on_node.clone())["route_vector"],
                                atol=1e-4, rtol=0)
+    # off the nodes in both axes: the blend of the four corners' points with the bilinear weights
+    fx, fy = 0.25, 0.7
+    xy = torch.tensor([[x0 + fx * nearest.step, y0 + fy * nearest.step]])
+    corner = lambda di, dj: nearest.targets[0, (40 + di) * nearest.grid[1] + 30 + dj]  # noqa: E731
+    expected = ((1 - fx) * (1 - fy) * corner(0, 0) + (1 - fx) * fy * corner(0, 1) + fx * (1 - fy) * corner(1, 0)
+                + fx * fy * corner(1, 1))
+    torch.testing.assert_close(blended._blended_targets(torch.tensor([0]), xy)[0], expected, atol=1e-5, rtol=0)
+    # past the map's corner: the corner node's point, as the nearest-node field gives
+    outside = torch.tensor([[nearest.origin[0] + 1e3, nearest.origin[1] + 1e3]])
+    last = nearest.targets[0, nearest.grid[0] * nearest.grid[1] - 1]
+    torch.testing.assert_close(blended._blended_targets(torch.tensor([0]), outside)[0], last)
 
 
 def test_the_pursuit_prior_turns_at_its_gain():

@@ -225,7 +225,7 @@ def variant_settings(run: dict) -> dict[str, str]:
     settings are one variant, so one sweep's runs can serve another's table."""
     settings = {k: _text(v) for k, v in run["config"].items()
                 if k not in LABEL_KEYS and k.split(".")[0] not in RESUME_INSENSITIVE}
-    return {**ADDED_SETTINGS, **settings}
+    return {**settings, **{k: v for k, v in ADDED_SETTINGS.items() if k not in settings}}
 
 
 def _distinguishing(keys: list[str], variants: set[tuple]) -> list[int]:
@@ -276,8 +276,13 @@ def _provenance_line(runs) -> str:
     seeds = sorted({int(r["config"]["seed"]) for r in runs})
     frames = np.array([int(r.get("frames", 0)) for r in runs])
     trained = frames[frames > 0]
-    frame_text = (f"{trained.min():,}-{trained.max():,} training frames per run (median {int(np.median(trained)):,})"
-                  if trained.size else "no training")
+    if not trained.size:
+        frame_text = "no training"
+    elif trained.min() == trained.max():
+        frame_text = f"{trained.min():,} training frames per run"
+    else:
+        frame_text = (f"{trained.min():,}-{trained.max():,} training frames per run "
+                      f"(median {int(np.median(trained)):,})")
     if trained.size < frames.size:
         frame_text += f", {frames.size - trained.size} run(s) training nothing"
     cpus: dict[str, int] = {}
@@ -369,7 +374,8 @@ def write_tables(runs, out: Path, command: str) -> list[Path]:
                     format_mean_ci([r["metrics"].get(k, np.nan) * scale for r in rs], digits)
                     for k, _, scale, digits in ablation_cols) + " |")
         md2.append("")
-    reported = [a for a in PAPER_TABLE2 if a in {str(r["config"]["ablation"]) for r in runs}]
+    ours = {str(r["config"]["ablation"]) for r in runs if r["config"]["algo.name"] == "quasinav"}
+    reported = [a for a in PAPER_TABLE2 if a in ours]  # the paper's ablations are of QuasiNav
     if reported:
         md2 += ["## The paper's Table II (reported, quoted, not reproduced)", "",
                 "One row per configuration over all of its scenarios; its J/m does not say which metre.", "",

@@ -68,6 +68,10 @@ def cell(values: dict[str, tuple[float, float, int]], metrics) -> str:
 def render(block: Block, root=".") -> str:
     """The markdown table of ``block``, one row per listed variant, one column per scenario."""
     cells = read_cells(Path(root) / block.csv)
+    missing = [label for label, _, _ in block.rows if not any(key[0] == label for key in cells)]
+    if missing:
+        raise ValueError(f"{block.csv} has no variant {', '.join(map(repr, missing))} (block {block.name!r}): "
+                         f"its variants are named differently now; update quasinav.analysis.readme_tables")
     lines = [f"| method | {block.second_column} | "
              + " | ".join(f"{sc}: {block.cell_title}" for sc in SCENARIOS) + " |",
              "|---|---|" + "---|" * len(SCENARIOS)]
@@ -78,13 +82,14 @@ def render(block: Block, root=".") -> str:
 
 
 def replace_blocks(text: str, blocks, root=".") -> str:
-    """``text`` with every block's markers' content replaced by :func:`render`; a missing marker is an error."""
+    """``text`` with every block's content replaced by :func:`render`; each marker stands on a line of its own, and
+    a missing one is an error."""
     for block in blocks:
-        pattern = re.compile(rf"(<!-- {block.name} -->\n).*?(\n<!-- /{block.name} -->)", re.S)
+        pattern = re.compile(rf"^(<!-- {block.name} -->\n)(?:.*?\n)?(<!-- /{block.name} -->)$", re.M | re.S)
         if not pattern.search(text):
             raise ValueError(f"no '<!-- {block.name} -->' ... '<!-- /{block.name} -->' markers in the README")
         table = render(block, root)
-        text = pattern.sub(lambda m: m.group(1) + table + m.group(2), text)
+        text = pattern.sub(lambda m: m.group(1) + table + "\n" + m.group(2), text)
     return text
 
 

@@ -244,6 +244,9 @@ class AlgoConfig:
                     "shaping_weight", "pursuit_turn_gain"):
             _positive(f"algo.{key}", getattr(self, key))
         _non_negative("algo.route_margin_deg", self.route_margin_deg)
+        if self.route_interpolate and self.route == RouteMode.none:
+            raise ValueError("algo.route_interpolate=true blends the route's steering points, but algo.route=none "
+                             "plans no route: set algo.route or leave algo.route_interpolate false")
         if self.student_t_df not in TAIL_DFS:
             raise ValueError(f"algo.student_t_df must be one of {TAIL_DFS} (a closed-form tail mass), "
                              f"got {self.student_t_df}")

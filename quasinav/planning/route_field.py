@@ -25,7 +25,9 @@ graph. Each step :class:`RouteGuidance` then writes, from the robot's pose,
   terrain (the weights are normalised to the graph's mean cost per metre).
 
 Off the graph (an unsafe cell, or one cut off from the goal) the robot is steered to the nearest node that
-reaches the goal, and its cost-to-go is that node's plus the gap in metres.
+reaches the goal, and its cost-to-go is that node's plus the gap in metres. The steering point is the nearest
+node's, or with ``interpolate=True`` the bilinear blend of the four surrounding nodes' (it then moves
+continuously with the robot); ``route_cost`` is always the nearest node's.
 
 Example:
     >>> import torch
@@ -135,6 +137,8 @@ class RouteGuidance(TensorDictModuleBase):
         t = scenarios[0].terrain
         self.origin, self.step = t.origin, t.resolution * stride
         self.grid = self.graphs[0].shape
+        if interpolate and min(self.grid) < 2:
+            raise ValueError(f"interpolate=True blends 2 x 2 nodes: the graph is only {self.grid} nodes")
         self.max_hops = math.ceil(lookahead / self.step)
         self.cost_to_go = self.targets = self.reached = None
 
