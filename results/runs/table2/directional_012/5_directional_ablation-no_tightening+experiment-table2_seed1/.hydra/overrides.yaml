@@ -1,0 +1,4 @@
+- seed=1
+- scenario=directional
+- ablation=no_tightening
+- experiment=table2

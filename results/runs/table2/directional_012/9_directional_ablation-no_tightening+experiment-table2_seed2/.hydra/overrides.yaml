@@ -1,0 +1,4 @@
+- seed=2
+- scenario=directional
+- ablation=no_tightening
+- experiment=table2
