@@ -97,7 +97,7 @@ def test_bad_tail_index_is_refused_naming_it():
 
 # ---------------------------------------------------------------- the actor
 def _actor(prior_key="goal_vector", df=1.0):
-    algo = OmegaConf.create({"hidden": 16, "student_t_df": df})
+    algo = OmegaConf.create({"hidden": 16, "student_t_df": df, "pursuit_turn_gain": 2.0})
     torch.manual_seed(0)
     return HTRONActorUpdate.make_actor("policy_input", 5, LOW, HIGH, algo, prior_key)
 
