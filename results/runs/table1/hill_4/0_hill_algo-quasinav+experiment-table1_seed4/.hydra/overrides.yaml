@@ -1,0 +1,4 @@
+- seed=4
+- scenario=hill
+- algo=quasinav
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=4
+- scenario=hill
+- algo=qrl
+- experiment=table1

@@ -1,0 +1,4 @@
+- seed=4
+- scenario=hill
+- algo=htron_style
+- experiment=table1

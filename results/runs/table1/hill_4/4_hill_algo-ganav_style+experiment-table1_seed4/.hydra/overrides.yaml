@@ -1,0 +1,4 @@
+- seed=4
+- scenario=hill
+- algo=ganav_style
+- experiment=table1

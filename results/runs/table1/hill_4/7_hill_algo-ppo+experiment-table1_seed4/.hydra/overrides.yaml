@@ -1,0 +1,4 @@
+- seed=4
+- scenario=hill
+- algo=ppo
+- experiment=table1
