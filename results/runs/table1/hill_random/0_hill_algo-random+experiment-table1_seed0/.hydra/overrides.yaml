@@ -1,0 +1,4 @@
+- seed=0
+- scenario=hill
+- algo=random
+- experiment=table1

@@ -1,0 +1,5 @@
+- seed=0
+- scenario=hill
+- algo=pursuit
+- experiment=table1
+- algo.route=oracle
