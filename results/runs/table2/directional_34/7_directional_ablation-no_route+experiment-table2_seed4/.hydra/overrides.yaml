@@ -1,0 +1,4 @@
+- seed=4
+- scenario=directional
+- ablation=no_route
+- experiment=table2
