@@ -35,6 +35,7 @@ class Block:
     second_column: str  # the second column's title, e.g. "reads"
     metrics: tuple[tuple[str, int], ...]  # (metric key, digits), joined by " / " in each cell
     cell_title: str  # what each scenario column holds, e.g. "success / energy ratio"
+    first_column: str = "method"  # the first column's title
 
 
 def read_cells(path) -> dict[tuple[str, str], dict[str, tuple[float, float, int]]]:
@@ -72,7 +73,7 @@ def render(block: Block, root=".") -> str:
     if missing:
         raise ValueError(f"{block.csv} has no variant {', '.join(map(repr, missing))} (block {block.name!r}): "
                          f"its variants are named differently now; update quasinav.analysis.readme_tables")
-    lines = [f"| method | {block.second_column} | "
+    lines = [f"| {block.first_column} | {block.second_column} | "
              + " | ".join(f"{sc}: {block.cell_title}" for sc in SCENARIOS) + " |",
              "|---|---|" + "---|" * len(SCENARIOS)]
     for label, shown, second in block.rows:
@@ -112,7 +113,8 @@ TABLE1 = Block(
           ("random (algo.route=none)", "`random`", "nothing")))
 
 TABLE2 = Block(
-    name="table2", csv="results/tables/table2/table_methods.csv", second_column="what changes",
+    name="table2", csv="results/tables/table2/table_methods.csv", first_column="configuration",
+    second_column="what changes",
     cell_title="success / energy ratio / unsafe steps (%)",
     metrics=(*SUCCESS_ENERGY, ("violation_rate", 1)),
     rows=(("quasinav (ablation=full)", "`full`", "QuasiNav as defined: learned routes, CPO, PI tightening"),

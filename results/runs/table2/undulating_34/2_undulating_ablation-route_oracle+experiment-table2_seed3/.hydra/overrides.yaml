@@ -1,0 +1,4 @@
+- seed=3
+- scenario=undulating
+- ablation=route_oracle
+- experiment=table2

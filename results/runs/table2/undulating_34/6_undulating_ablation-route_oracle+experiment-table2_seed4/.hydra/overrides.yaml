@@ -1,0 +1,4 @@
+- seed=4
+- scenario=undulating
+- ablation=route_oracle
+- experiment=table2
