@@ -190,7 +190,7 @@ def write_runs_csv(runs, path) -> Path:
         c = r["config"]
         p = r["provenance"] or {}
         sha = p.get("git_sha", "unrecorded")
-        cpu = f"{p['cpu']} ({p['cpu_capability']})" if "cpu" in p else "unrecorded"
+        cpu = _cpu_text(p) or "unrecorded"
         rows.append([c[SCENARIO_KEY], c["algo.name"], c["ablation"], c.get("tightening.kind", UNSET), c["seed"],
                      r["episodes"], r["backend"], r.get("frames", 0), f"{run_wall_s(r):.1f}", sha, cpu, r["evaluation"],
                      r["run_dir"], *(_text(r["metrics"].get(k)) for k in metrics)])
@@ -199,6 +199,12 @@ def write_runs_csv(runs, path) -> Path:
     with open(path, "w", newline="") as f:
         csv.writer(f).writerows([[*RUN_COLUMNS, *metrics], *rows])
     return path
+
+
+def _cpu_text(provenance: dict) -> str | None:
+    """``"AMD EPYC (AVX2)"``: the CPU model and torch's kernel capability a run's ``provenance.json`` records
+    (``None`` for runs made before it recorded them)."""
+    return f"{provenance['cpu']} ({provenance['cpu_capability']})" if "cpu" in provenance else None
 
 
 def _text(value) -> str:
@@ -287,8 +293,7 @@ def _provenance_line(runs) -> str:
         frame_text += f", {frames.size - trained.size} run(s) training nothing"
     cpus: dict[str, int] = {}
     for r in runs:
-        p = r["provenance"] or {}
-        cpu = f"{p['cpu']} ({p['cpu_capability']})" if "cpu" in p else "CPU unrecorded"
+        cpu = _cpu_text(r["provenance"] or {}) or "CPU unrecorded"
         cpus[cpu] = cpus.get(cpu, 0) + 1
     return (f"{len(runs)} runs, seeds {seeds}; {frame_text}; run on "
             + ", ".join(f"{cpu}: {n}" for cpu, n in sorted(cpus.items())))
