@@ -65,6 +65,15 @@ def test_blending_the_steering_points_of_no_route_is_refused():
         compose_config("train", ["algo.route=none", "algo.route_interpolate=true"])
 
 
+@pytest.mark.parametrize("override, message", [
+    (["algo.route=oracle", "algo.route_straighten=-0.1"], "algo.route_straighten must be >= 0"),
+    (["algo.route=none", "algo.route_straighten=0.25"], "algo.route_straighten=0.25 .* algo.route=none"),
+])
+def test_straightening_no_route_or_by_a_negative_tolerance_is_refused(override, message):
+    with pytest.raises(ValueError, match=message):
+        compose_config("train", override)
+
+
 def test_typo_in_an_ablation_file_fails(tmp_path):
     """A user-supplied ablation with a misspelt key must not compose silently."""
     from hydra import compose, initialize_config_dir

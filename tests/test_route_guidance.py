@@ -263,3 +263,62 @@ def test_the_pursuit_prior_turns_at_its_gain():
     steer = torch.tensor([[1.0, 0.3]])
     turns = [PursuitPrior(torch.nn.Identity(), low, high, turn_gain=gain).prior(steer)[0, 1] for gain in (1.0, 2.0)]
     assert turns[0] == pytest.approx(math.atan2(0.3, 1.0)) and turns[1] == pytest.approx(2 * float(turns[0]))
+
+
+def _chain(xy):
+    """A route through the points in order: node i's next node is i + 1, the last one ends it (scipy's -9999)."""
+    return np.asarray(xy, float), np.r_[np.arange(1, len(xy)), -9999]
+
+
+def _deviation(xy, start, end):
+    """Largest distance of the route nodes strictly between ``start`` and ``end`` from the segment between them."""
+    a, b = xy[start], xy[end]
+    worst = 0.0
+    for p in xy[start + 1:end]:
+        t = np.clip(np.dot(p - a, b - a) / max(np.dot(b - a, b - a), 1e-12), 0.0, 1.0)
+        worst = max(worst, float(np.linalg.norm(p - (a + t * (b - a)))))
+    return worst
+
+
+def test_straightening_moves_the_point_along_a_straight_stretch_and_stops_at_the_bend(flat):
+    """An L-shaped route with 1 m between nodes: 2 m of look-ahead is two nodes on; straightened (0.3 m), the
+    point runs along each leg up to 8 m or to the corner, and past the corner only when the start is on it."""
+    xy, succ = _chain([(i, 0.0) for i in range(11)] + [(10.0, j) for j in range(1, 11)])
+    plain = RouteGuidance([flat], "distance", lookahead=2.0)
+    straight = RouteGuidance([flat], "distance", lookahead=2.0, straighten=0.3, reach=8.0)
+    np.testing.assert_array_equal(plain._steering_nodes(xy, succ)[:12], np.arange(2, 14))
+    np.testing.assert_array_equal(straight._steering_nodes(xy, succ)[:12], [8, 9, 10, 10, 10, 10, 10, 10, 10, 11,
+                                                                             18, 19])
+    assert straight._steering_nodes(xy, succ)[-1] == len(xy) - 1  # the route's end stays put
+
+
+@pytest.mark.parametrize("tolerance", [0.1, 0.25, 0.6])
+def test_straightened_points_are_the_farthest_within_the_tolerance_and_the_reach(flat, tolerance):
+    """On random 16-connected routes: each node's straightened point lies on its route no nearer than the plain
+    look-ahead point, every node passed lies within the tolerance of the line to it, and one node more would
+    break the tolerance, the reach or the route's end (checked by brute force)."""
+    rng = np.random.default_rng(0)
+    moves = np.array([(1, 0), (1, 1), (0, 1), (2, 1), (1, 2), (-1, 1), (1, -1), (2, -1)], float) * 0.5
+    xy, succ = _chain(np.cumsum(np.vstack([[0.0, 0.0], moves[rng.integers(0, len(moves), 80)]]), axis=0))
+    lookahead, reach = 2.0, 6.0
+    plain = RouteGuidance([flat], "distance", lookahead=lookahead)._steering_nodes(xy, succ)
+    guide = RouteGuidance([flat], "distance", lookahead=lookahead, straighten=tolerance, reach=reach)
+    ahead = guide._steering_nodes(xy, succ)
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=-1))]
+    assert (ahead >= plain).all() and (ahead > plain).any()
+    for i, (p, a) in enumerate(zip(plain, ahead)):
+        if a > p:
+            assert _deviation(xy, i, a) <= tolerance + 1e-9 and arc[a] - arc[i] <= reach + 1e-9
+        if a < len(xy) - 1:  # the next node is refused
+            assert _deviation(xy, i, a + 1) > tolerance - 1e-9 or arc[a + 1] - arc[i] > reach - 1e-9
+
+
+def test_straightening_leaves_the_plain_field_unchanged_at_zero_and_rejects_bad_settings(hill):
+    plain, zero = RouteGuidance([hill], "oracle"), RouteGuidance([hill], "oracle", straighten=0.0)
+    for guide in (plain, zero):
+        _plan(guide, hill.goal)
+    torch.testing.assert_close(plain.targets, zero.targets, rtol=0, atol=0)
+    with pytest.raises(ValueError, match="straighten must be >= 0 metres, got -0.5"):
+        RouteGuidance([hill], "oracle", straighten=-0.5)
+    with pytest.raises(ValueError, match=r"reach must be >= lookahead \(2.0 m\), got 1.0"):
+        RouteGuidance([hill], "oracle", straighten=0.25, reach=1.0)

@@ -97,7 +97,7 @@ class Learner:
                                             Concat(in_keys, "policy_input"))
         self._route_settings = dict(stride=a.route_stride, lookahead=a.route_lookahead,
                                     margin_deg=a.route_margin_deg, state_scale=QM_SCALE,
-                                    interpolate=a.route_interpolate)
+                                    interpolate=a.route_interpolate, straighten=a.route_straighten)
         self.guidance = self._guidance(scenarios) if self.route != "none" else None
         self.observation_keys, self.input_keys = _reads_and_writes([*([self.guidance] if self.guidance else []),
                                                                     *self.prepare])

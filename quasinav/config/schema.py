@@ -220,6 +220,9 @@ class AlgoConfig:
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
     route_interpolate: bool = False  # steer to the blend of the 4 nearest nodes' points (continuous), not the nearest's
+    # string-pulling: the steering point moves on along the route (up to 4 x route_lookahead m) while every route node
+    # it passes lies within this many metres of the straight line to it; 0: off
+    route_straighten: float = 0.0
     route_margin_deg: float = 0.0  # the route keeps this far inside the slope / pitch / roll limits (ablation=safe_margin: 5)
     # htron_style (quasinav.agent.algorithms.htron_style): heavy-tailed REINFORCE
     student_t_df: float = 1.0  # the policy's Student-t degrees of freedom: 1 (Cauchy) or 2 (closed-form tails)
@@ -244,9 +247,13 @@ class AlgoConfig:
                     "shaping_weight", "pursuit_turn_gain"):
             _positive(f"algo.{key}", getattr(self, key))
         _non_negative("algo.route_margin_deg", self.route_margin_deg)
+        _non_negative("algo.route_straighten", self.route_straighten)
         if self.route_interpolate and self.route == RouteMode.none:
             raise ValueError("algo.route_interpolate=true blends the route's steering points, but algo.route=none "
                              "plans no route: set algo.route or leave algo.route_interpolate false")
+        if self.route_straighten > 0 and self.route == RouteMode.none:
+            raise ValueError(f"algo.route_straighten={self.route_straighten} straightens the route's steering points, "
+                             "but algo.route=none plans no route: set algo.route or leave algo.route_straighten 0")
         if self.student_t_df not in TAIL_DFS:
             raise ValueError(f"algo.student_t_df must be one of {TAIL_DFS} (a closed-form tail mass), "
                              f"got {self.student_t_df}")

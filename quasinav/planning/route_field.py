@@ -27,7 +27,10 @@ graph. Each step :class:`RouteGuidance` then writes, from the robot's pose,
 Off the graph (an unsafe cell, or one cut off from the goal) the robot is steered to the nearest node that
 reaches the goal, and its cost-to-go is that node's plus the gap in metres. The steering point is the nearest
 node's, or with ``interpolate=True`` the bilinear blend of the four surrounding nodes' (it then moves
-continuously with the robot); ``route_cost`` is always the nearest node's.
+continuously with the robot); ``route_cost`` is always the nearest node's. With ``straighten > 0`` each node's
+steering point moves on along its route, up to ``reach`` metres, as long as every route node it passes stays
+within ``straighten`` metres of the straight line to it (string-pulling): the grid's zig-zag along a straight
+stretch no longer swings the bearing, while bends larger than the tolerance stay.
 
 Example:
     >>> import torch
@@ -105,6 +108,9 @@ class RouteGuidance(TensorDictModuleBase):
         interpolate: steer to the bilinear blend of the four surrounding nodes' steering points, which moves
             continuously with the robot, instead of the nearest node's, which jumps as the nearest node changes
             (each jump turns the robot, and turning costs skid-steer energy per radian).
+        straighten: metres a route node may lie off the straight line from a node to its steering point; the
+            point moves on along the route while that holds (0: the point stays ``lookahead`` metres ahead).
+        reach: metres along the route the straightened steering point may move (default ``4 * lookahead``).
         state_scale: metres per ``qm_state`` position unit
             (:data:`~quasinav.transforms.quasimetric_state.QM_SCALE`).
 
@@ -118,8 +124,9 @@ class RouteGuidance(TensorDictModuleBase):
 
     def __init__(self, scenarios, mode: str = "learned", quasimetric=None, *, stride: int = 2,
                  lookahead: float = 2.0, margin_deg: float = 0.0, state_scale: float = QM_SCALE,
-                 interpolate: bool = False):
+                 interpolate: bool = False, straighten: float = 0.0, reach: float | None = None):
         super().__init__()
+        reach = 4 * lookahead if reach is None else reach
         if mode not in ROUTE_MODES:
             raise ValueError(f"route mode must be one of {ROUTE_MODES}, got {mode!r}")
         if mode == "learned" and quasimetric is None:
@@ -128,7 +135,12 @@ class RouteGuidance(TensorDictModuleBase):
             raise ValueError(f"lookahead must be > 0, got {lookahead}")
         if not 0 <= margin_deg < min(getattr(sc.safety, k) for sc in scenarios for k in _LIMITS):
             raise ValueError(f"margin_deg must be >= 0 and below every safety limit, got {margin_deg}")
+        if not straighten >= 0:
+            raise ValueError(f"straighten must be >= 0 metres, got {straighten}")
+        if straighten > 0 and not reach >= lookahead:
+            raise ValueError(f"reach must be >= lookahead ({lookahead} m), got {reach}")
         self.mode, self.quasimetric, self.lookahead = mode, quasimetric, lookahead
+        self.straighten, self.reach = straighten, reach
         self.stride, self.margin_deg, self.interpolate = stride, margin_deg, interpolate
         self.goal_radius = scenarios[0].goal_radius
         inputs = quasimetric.inputs if quasimetric is not None else "position"
@@ -140,6 +152,7 @@ class RouteGuidance(TensorDictModuleBase):
         if interpolate and min(self.grid) < 2:
             raise ValueError(f"interpolate=True blends 2 x 2 nodes: the graph is only {self.grid} nodes")
         self.max_hops = math.ceil(lookahead / self.step)
+        self.reach_hops = math.ceil(reach / self.step) if straighten > 0 else 0
         self.cost_to_go = self.targets = self.reached = None
 
     # ------------------------------------------------------------------ planning
@@ -181,12 +194,7 @@ class RouteGuidance(TensorDictModuleBase):
             sources = [int(np.argmin(np.where(g.entered, gap, np.inf)))]
         dist, succ, _ = csgraph.dijkstra(reversed_graph, indices=sources, return_predecessors=True,
                                          min_only=True)
-        ahead, arc = np.arange(g.n), np.zeros(g.n)
-        for _ in range(self.max_hops):  # walk each node's route until `lookahead` metres of arc
-            nxt = succ[ahead]
-            move = (nxt >= 0) & (arc < self.lookahead)
-            arc[move] += np.linalg.norm(g.xy[nxt[move]] - g.xy[ahead[move]], axis=-1)
-            ahead = np.where(move, nxt, ahead)
+        ahead = self._steering_nodes(g.xy, succ)
         targets = np.where((succ[ahead] < 0)[:, None], np.asarray(goal), g.xy[ahead])
         reached = np.isfinite(dist)
         if not reached.all():
@@ -196,6 +204,38 @@ class RouteGuidance(TensorDictModuleBase):
             dist[off] = dist[nearest[off]] + np.linalg.norm(g.xy[off] - g.xy[nearest[off]], axis=-1)
             targets[off] = g.xy[nearest[off]]
         return dist, targets, reached
+
+    def _steering_nodes(self, xy: np.ndarray, succ: np.ndarray) -> np.ndarray:
+        """Each node's steering node on its route (``succ``: the next node, negative at the route's end): the first
+        node at least ``lookahead`` metres of arc ahead; then, with ``straighten``, the next ones while every
+        node passed stays within ``straighten`` metres of the straight line to it, up to ``reach`` metres."""
+        n = xy.shape[0]
+        ahead, arc, passed = np.arange(n), np.zeros(n), []
+        for _ in range(self.max_hops):  # walk each node's route until `lookahead` metres of arc
+            nxt = succ[ahead]
+            move = (nxt >= 0) & (arc < self.lookahead)
+            arc[move] += np.linalg.norm(xy[nxt[move]] - xy[ahead[move]], axis=-1)
+            ahead = np.where(move, nxt, ahead)
+            passed.append(ahead)
+        going = np.arange(n) if self.straighten > 0 else np.arange(0)
+        passed = np.stack(passed, 1)  # (n, hops): the route nodes each node's walk has passed
+        for _ in range(self.reach_hops):  # string-pulling: move on while the chord keeps close to the route
+            nxt = succ[ahead[going]]
+            valid = nxt >= 0
+            nxt = np.where(valid, nxt, ahead[going])
+            step = np.linalg.norm(xy[nxt] - xy[ahead[going]], axis=-1)
+            chord = (xy[nxt] - xy[going])[:, None]  # (going, 1, 2): from each node to its next candidate
+            rel = xy[passed[going]] - xy[going][:, None]  # (going, hops, 2)
+            t = np.clip((rel * chord).sum(-1) / np.maximum((chord**2).sum(-1), 1e-12), 0.0, 1.0)
+            close = (np.linalg.norm(rel - t[..., None] * chord, axis=-1) <= self.straighten).all(-1)
+            move = valid & (arc[going] + step <= self.reach + 1e-9) & close
+            going = going[move]
+            if not going.size:
+                break
+            arc[going] += step[move]
+            ahead[going] = nxt[move]
+            passed = np.concatenate([passed, ahead[:, None]], 1)
+        return ahead
 
     def node_of(self, xy: torch.Tensor) -> torch.Tensor:
         """Flat index of the graph node nearest to world points ``(..., 2)``."""
