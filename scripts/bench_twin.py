@@ -20,6 +20,7 @@ import time
 import torch
 from torchrl.envs import TransformedEnv
 
+from quasinav.analysis.reports import script_command
 from quasinav.envs import HuskyTerrainEnv
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.transforms import TerrainFeatures
@@ -55,7 +56,7 @@ def main(argv=None) -> int:
     parser.add_argument("--maps", type=int, default=8)
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
-    print(f"command: python scripts/bench_twin.py {' '.join(argv if argv is not None else sys.argv[1:])}")
+    print(f"command: {script_command(__file__, argv)}")
     print(f"machine: {platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"1-min load average {os.getloadavg()[0]:.1f} at the start; torch {torch.__version__}, "
           f"torch threads {torch.get_num_threads()}, twin device {args.device}")

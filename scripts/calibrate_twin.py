@@ -43,7 +43,7 @@ from quasinav.validation.twin_calibration import (SPEED_SCHEDULE, TURN_SCHEDULE,
 from quasinav.envs.kinematics import TwinConstants, lag_step, traction_accel
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SOILS, soil_index
-from quasinav.analysis.reports import write_report
+from quasinav.analysis.reports import script_command, write_report
 
 TIP_DIRECTIONS = {"tip_pitch_up_deg": 0.0, "tip_pitch_down_deg": math.pi, "tip_roll_deg": math.pi / 2}
 TIP_MU = 3.0  # friction of the tip trials: above tan(65 deg), so the parked robot tips before it slides
@@ -156,7 +156,7 @@ def main(argv=None) -> int:
     lines = [
         "# Twin calibration against the PyBullet Husky",
         "",
-        f"- command: `python {' '.join(['scripts/calibrate_twin.py', *(argv if argv is not None else sys.argv[1:])])}`",
+        f"- command: `{script_command(__file__, argv)}`",
         f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
         f"- machine: {platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
         f"(shared), Python {platform.python_version()}, torch {torch.__version__}, pybullet "

@@ -25,6 +25,7 @@ from torchrl.envs import DeviceCastTransform
 
 from bench_twin import steps_per_second, with_features
 from quasinav.agent import collect_episodes
+from quasinav.analysis.reports import script_command
 from quasinav.config.compose import compose_config
 from quasinav.envs import TwinTerrainEnv
 from quasinav.agent.collect import derived_seed
@@ -62,7 +63,7 @@ def main(argv=None) -> int:
     if device.type == "cuda" and not torch.cuda.is_available():
         parser.error("--device cuda needs a CUDA device (torch.cuda.is_available() is False)")
     name = torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
-    print(f"command: python scripts/gpu_check.py {' '.join(argv if argv is not None else sys.argv[1:])}")
+    print(f"command: {script_command(__file__, argv)}")
     print(f"device: {device} ({name}), torch {torch.__version__}, torch threads {torch.get_num_threads()}")
 
     frames, seconds = training_iteration(args.device, args.num_envs, args.max_steps, args.override)

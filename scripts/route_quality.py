@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from quasinav.analysis.reports import machine_description, write_report
+from quasinav.analysis.reports import machine_description, script_command, write_report
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
 from quasinav.validation.route_quality import (SHIFTS, VARIANTS, cost_per_metre_by_heading, explore, route_quality,
                                                shifted, train_variant)
@@ -93,7 +92,7 @@ def main() -> None:
     params, load = budget["params"], os.getloadavg()
     clock = time.perf_counter()
     lines = ["# Route quality of learned quasimetrics on held-out maps (offline, no RL)", "",
-             f"Command: `{' '.join(['python scripts/route_quality.py', *sys.argv[1:]])}`  ",
+             f"Command: `{script_command(__file__)}`  ",
              f"Machine: {machine_description()}; load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} "
              f"(1 / 5 / 15 min) at the start: a shared VM, timings are lower bounds.  ",
              f"Training maps: seeds 0..{TRAIN_MAPS - 1} of each scenario; held-out maps: seeds "

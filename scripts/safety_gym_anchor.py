@@ -27,7 +27,7 @@ from torchrl.envs.libs.safety_gymnasium import SafetyGymnasiumEnv
 from quasinav.objectives import CPOLoss, PPOLagrangianLoss
 from quasinav.safe import CPOStep, PIDLagrangeMultiplier, episode_violation_stats
 from quasinav.validation.toy_cmdp import make_actor, make_critic
-from quasinav.analysis.reports import write_report
+from quasinav.analysis.reports import script_command, write_report
 
 TASK, EP_LEN, COST_LIMIT = "SafetyPointGoal1-v0", 1000, 25.0
 
@@ -103,7 +103,7 @@ def main() -> None:
     lines = [
         f"# Safety-Gymnasium anchor: {TASK}, cost limit {COST_LIMIT:g}",
         "",
-        f"Command: `python scripts/{Path(__file__).name} " + " ".join(sys.argv[1:]) + "` "
+        f"Command: `{script_command(__file__)}` "
         f"(Python {sys.version.split()[0]}, torch {torch.__version__}); seed {args.seed}; "
         f"{args.iterations} iterations x {args.steps} steps = {args.iterations * args.steps} steps per algorithm "
         "(omnisafe's table uses 1e7).",

@@ -27,7 +27,7 @@ from quasinav.envs.controllers import OraclePursuitPolicy
 from quasinav.validation.sim_to_sim import scripted_episode_metrics
 from quasinav.envs.twin import TwinTerrainEnv
 from quasinav.terrain import SCENARIO_NAMES, make_scenario
-from quasinav.analysis.reports import write_report
+from quasinav.analysis.reports import script_command, write_report
 
 BACKENDS = {"pybullet": HuskyTerrainEnv, "twin": TwinTerrainEnv}
 
@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     lines = [
         "# Sim-to-sim gap: oracle pure pursuit in PyBullet and in the twin",
         "",
-        f"- command: `python {' '.join(['scripts/sim_to_sim.py', *(argv if argv is not None else sys.argv[1:])])}`",
+        f"- command: `{script_command(__file__, argv)}`",
         f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
         f"- machine: {platform.node()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
         f"(shared), torch {torch.__version__}, 1 torch thread; runtime {time.time() - t0:.0f} s",

@@ -14,7 +14,6 @@ import argparse
 import os
 import platform
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -23,7 +22,7 @@ import torch
 import quasinav.safe.dual as dual
 from quasinav.safe import make_tightener
 from quasinav.validation.toy_cmdp import ToyRun, run_toy_cmdp
-from quasinav.analysis.reports import write_report
+from quasinav.analysis.reports import script_command, write_report
 
 
 def _mean_std(xs: list[float], fmt: str) -> str:
@@ -96,7 +95,7 @@ def main() -> None:
     header = [
         "# Toy CMDP: CPO with adaptive constraint tightening",
         "",
-        f"Command: `python scripts/{Path(__file__).name} " + " ".join(sys.argv[1:]) + "`",
+        f"Command: `{script_command(__file__)}`",
         f"Machine: {_machine()}",
         f"Seeds: {args.seeds}; {args.iterations} iterations of {args.n_samples} one-step episodes; delta_v = {args.delta_v}; "
         f"late iterations = {args.late}..{args.iterations - 1}; wall time {elapsed:.0f} s.",
