@@ -185,6 +185,9 @@ class QuasimetricConfig:
                              f"got quasimetric.loss={option(self.loss)}")
 
 
+DEFAULT_TURN_GAIN = 2.0  # the pursuit prior's turn rate, rad/s per rad of bearing
+
+
 @dataclass
 class AlgoConfig:
     """The algorithm (quasinav.agent.algorithms): CPO-family (quasinav, cpo), first-order (ppo_lag, ppo, qrl),
@@ -216,7 +219,7 @@ class AlgoConfig:
     route: RouteMode = RouteMode.none
     # residual actor on a pure-pursuit prior towards the route point (or the goal without a route)
     pursuit_prior: bool = True
-    pursuit_turn_gain: float = 2.0  # the prior's turn rate (rad/s) per rad of bearing to the steering point
+    pursuit_turn_gain: float = DEFAULT_TURN_GAIN  # the prior's turn rate (rad/s) per rad of bearing to the steering point
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
     route_interpolate: bool = False  # steer to the blend of the 4 nearest nodes' points (continuous), not the nearest's
@@ -251,6 +254,9 @@ class AlgoConfig:
         if self.route_interpolate and self.route == RouteMode.none:
             raise ValueError("algo.route_interpolate=true blends the route's steering points, but algo.route=none "
                              "plans no route: set algo.route or leave algo.route_interpolate false")
+        if not self.pursuit_prior and self.pursuit_turn_gain != DEFAULT_TURN_GAIN:
+            raise ValueError(f"algo.pursuit_turn_gain={self.pursuit_turn_gain} sets the pursuit prior's turn rate, but "
+                             "algo.pursuit_prior=false: set algo.pursuit_prior=true or leave the gain at its default")
         if self.route_straighten > 0 and self.route == RouteMode.none:
             raise ValueError(f"algo.route_straighten={self.route_straighten} straightens the route's steering points, "
                              "but algo.route=none plans no route: set algo.route or leave algo.route_straighten 0")
