@@ -17,6 +17,7 @@ from quasinav.agent.distributions import TanhStudentT
 from quasinav.agent.learner import SHAPED_REWARD
 from quasinav.agent.modules import DeterministicAction
 from quasinav.config.compose import compose_config
+from quasinav.config.schema import AlgoConfig
 from quasinav.objectives import ReinforceLoss
 from quasinav.training.loop import build, run
 
@@ -97,7 +98,7 @@ def test_bad_tail_index_is_refused_naming_it():
 
 # ---------------------------------------------------------------- the actor
 def _actor(prior_key="goal_vector", df=1.0):
-    algo = OmegaConf.create({"hidden": 16, "student_t_df": df, "pursuit_turn_gain": 2.0})
+    algo = OmegaConf.structured(AlgoConfig(hidden=16, student_t_df=df))  # every other setting at its default
     torch.manual_seed(0)
     return HTRONActorUpdate.make_actor("policy_input", 5, LOW, HIGH, algo, prior_key)
 

@@ -69,6 +69,8 @@ def test_blending_the_steering_points_of_no_route_is_refused():
     (["algo.route=oracle", "algo.route_straighten=-0.1"], "algo.route_straighten must be >= 0"),
     (["algo.route=none", "algo.route_straighten=0.25"], "algo.route_straighten=0.25 .* algo.route=none"),
     (["algo=terp_style", "algo.pursuit_turn_gain=1.0"], "algo.pursuit_turn_gain=1.0 .* algo.pursuit_prior=false"),
+    (["algo=terp_style", "algo.pursuit_speed=1.0"], "algo.pursuit_speed=1.0 .* algo.pursuit_prior=false"),
+    (["algo.pursuit_speed=0"], "algo.pursuit_speed must be > 0"),
 ])
 def test_follower_settings_that_would_do_nothing_are_refused(override, message):
     with pytest.raises(ValueError, match=message):

@@ -123,18 +123,18 @@ class PursuitPrior(nn.Module):
 
 
 def make_actor(in_key: str, in_dim: int, low: torch.Tensor, high: torch.Tensor, hidden: int,
-               prior_key: str | None = None, turn_gain: float = 2.0) -> ProbabilisticActor:
+               prior_key: str | None = None, turn_gain: float = 2.0, speed: float = 0.8) -> ProbabilisticActor:
     """Goal-conditioned Tanh-Normal policy over (v, omega) within the bounds ``low``/``high`` (2,).
 
-    With ``prior_key`` (a body-frame steering offset) the policy is a residual on :class:`PursuitPrior`, turning
-    at ``turn_gain`` rad/s per rad of bearing.
+    With ``prior_key`` (a body-frame steering offset) the policy is a residual on :class:`PursuitPrior`, driving
+    at ``speed`` m/s and turning at ``turn_gain`` rad/s per rad of bearing.
     """
     mlp = MLP(in_features=in_dim, out_features=4, num_cells=[hidden, hidden], activation_class=nn.Tanh)
     if prior_key is None:
         net = nn.Sequential(mlp, NormalParamExtractor(scale_mapping="biased_softplus_0.5"))
         module = LeanModule(net, in_keys=[in_key], out_keys=["loc", "scale"])
     else:
-        module = LeanModule(PursuitPrior(mlp, low, high, turn_gain=turn_gain), in_keys=[in_key, prior_key],
+        module = LeanModule(PursuitPrior(mlp, low, high, speed=speed, turn_gain=turn_gain), in_keys=[in_key, prior_key],
                             out_keys=["loc", "scale"])
     return policy_distribution(module, low, high)
 

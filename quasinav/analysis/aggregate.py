@@ -216,7 +216,8 @@ LABEL_KEYS = ("seed", "experiment")
 
 
 # settings added after runs were made and archived, each with the value that does what runs without it did
-ADDED_SETTINGS = {"algo.route_interpolate": "false", "algo.pursuit_turn_gain": "2.0", "algo.route_straighten": "0.0"}
+ADDED_SETTINGS = {"algo.route_interpolate": "false", "algo.pursuit_turn_gain": "2.0", "algo.route_straighten": "0.0",
+                  "algo.pursuit_speed": "0.8"}
 
 
 def setting_of(config: dict, key: str) -> str:

@@ -186,6 +186,7 @@ class QuasimetricConfig:
 
 
 DEFAULT_TURN_GAIN = 2.0  # the pursuit prior's turn rate, rad/s per rad of bearing
+DEFAULT_PURSUIT_SPEED = 0.8  # m/s, the pursuit prior's speed
 
 
 @dataclass
@@ -220,6 +221,7 @@ class AlgoConfig:
     # residual actor on a pure-pursuit prior towards the route point (or the goal without a route)
     pursuit_prior: bool = True
     pursuit_turn_gain: float = DEFAULT_TURN_GAIN  # the prior's turn rate (rad/s) per rad of bearing to the steering point
+    pursuit_speed: float = DEFAULT_PURSUIT_SPEED  # m/s the prior drives at (the oracle's nominal speed)
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
     route_interpolate: bool = False  # steer to the blend of the 4 nearest nodes' points (continuous), not the nearest's
@@ -247,16 +249,17 @@ class AlgoConfig:
         _open_unit("algo.cost_limit", self.cost_limit)
         for key in ("target_kl", "fvp_subsample", "critic_lr", "actor_lr", "clip_epsilon", "lagrangian_lr", "hidden",
                     "critic_epochs", "ppo_epochs", "minibatch_size", "route_stride", "route_lookahead",
-                    "shaping_weight", "pursuit_turn_gain"):
+                    "shaping_weight", "pursuit_turn_gain", "pursuit_speed"):
             _positive(f"algo.{key}", getattr(self, key))
         _non_negative("algo.route_margin_deg", self.route_margin_deg)
         _non_negative("algo.route_straighten", self.route_straighten)
         if self.route_interpolate and self.route == RouteMode.none:
             raise ValueError("algo.route_interpolate=true blends the route's steering points, but algo.route=none "
                              "plans no route: set algo.route or leave algo.route_interpolate false")
-        if not self.pursuit_prior and self.pursuit_turn_gain != DEFAULT_TURN_GAIN:
-            raise ValueError(f"algo.pursuit_turn_gain={self.pursuit_turn_gain} sets the pursuit prior's turn rate, but "
-                             "algo.pursuit_prior=false: set algo.pursuit_prior=true or leave the gain at its default")
+        for key, default in (("pursuit_turn_gain", DEFAULT_TURN_GAIN), ("pursuit_speed", DEFAULT_PURSUIT_SPEED)):
+            if not self.pursuit_prior and getattr(self, key) != default:
+                raise ValueError(f"algo.{key}={getattr(self, key)} sets the pursuit prior, but algo.pursuit_prior="
+                                 f"false: set algo.pursuit_prior=true or leave algo.{key} at its default {default}")
         if self.route_straighten > 0 and self.route == RouteMode.none:
             raise ValueError(f"algo.route_straighten={self.route_straighten} straightens the route's steering points, "
                              "but algo.route=none plans no route: set algo.route or leave algo.route_straighten 0")

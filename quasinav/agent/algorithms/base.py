@@ -54,7 +54,8 @@ class ActorUpdate(ABC):
                    prior_key: str | None):
         """The policy (a TorchRL ``ProbabilisticActor`` writing ``action`` and ``action_log_prob``) on the
         ``in_dim`` features of ``in_key``, as a residual on pure pursuit towards ``prior_key`` if given."""
-        return make_actor(in_key, in_dim, low, high, algo.hidden, prior_key, algo.pursuit_turn_gain)
+        return make_actor(in_key, in_dim, low, high, algo.hidden, prior_key, algo.pursuit_turn_gain,
+                          algo.pursuit_speed)
 
     @classmethod
     def deployment_actor(cls, actor, low: torch.Tensor, high: torch.Tensor):
