@@ -22,9 +22,11 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", type=Path, required=True, help="a run folder (config.yaml and episodes/)")
     parser.add_argument("--out", type=Path, default=Path("results/driving_gap.md"))
+    parser.add_argument("--route-speed", type=float, default=EnergyModel().config.nominal_speed,
+                        help="m/s the oracle route is priced at (default: the planner's nominal speed)")
     args = parser.parse_args(argv)
     try:
-        cfg, gaps = run_gaps(args.run)
+        cfg, gaps = run_gaps(args.run, args.route_speed)
         total = reached_totals(gaps)
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(str(err)) from err
@@ -37,8 +39,9 @@ def main(argv=None) -> None:
              f"- run: `{args.run}` ({cfg.scenario.name}, {cfg.algo.name}, ablation {cfg.ablation}, seed {cfg.seed}); "
              f"{len(gaps)} held-out episodes, {len(reached)} reached the goal (the sums below are over those)", "",
              "Both sides priced by the same energy model terms on the episode's map: the driven side step by step "
-             "from the 10 Hz positions, the oracle route segment by segment at the nominal "
-             f"{EnergyModel().config.nominal_speed:g} m/s (it has no acceleration or turning term).", "",
+             f"from the 10 Hz positions, the oracle route segment by segment at {args.route_speed:g} m/s (the planner's "
+             f"nominal speed is {EnergyModel().config.nominal_speed:g} m/s; the route has no acceleration or turning "
+             "term).", "",
              "| term | driven (J) | oracle route (J) | excess (J) | share of the excess |", "|---|---|---|---|---|"]
     for k in TERMS:
         d, o = total["driven"][k], total["oracle"][k]
@@ -47,8 +50,8 @@ def main(argv=None) -> None:
               f"- driven / oracle (model terms): {driven / oracle:.3f}; the episodes' own energy over the oracle's: "
               f"{sum(g['measured_J'] for g in reached) / sum(g['oracle_J'] for g in reached):.3f} "
               f"(driven terms / episode energy: {driven / sum(g['measured_J'] for g in reached):.3f})",
-              f"- time: {total['driven']['time_s']:.0f} s driven vs {total['oracle']['time_s']:.0f} s at the nominal "
-              f"speed; path length {total['driven']['length_m']:.0f} m vs {total['oracle']['length_m']:.0f} m; "
+              f"- time: {total['driven']['time_s']:.0f} s driven vs {total['oracle']['time_s']:.0f} s at "
+              f"{args.route_speed:g} m/s; path length {total['driven']['length_m']:.0f} m vs {total['oracle']['length_m']:.0f} m; "
               f"mean speed {total['driven']['length_m'] / total['driven']['time_s']:.2f} m/s; stopped (< 0.05 m/s) "
               f"{sum(g['driven']['stopped_s'] for g in reached):.0f} s", "",
               "| episode | reached | driven J | oracle J | time s (driven / oracle) | length m (driven / oracle) |",

@@ -61,6 +61,14 @@ def test_route_terms_match_the_energy_models_segment_energy():
     expected = model.segment_energy(4.0, 4 * 0.05, crr) + model.segment_energy(3.0, 0.0, crr)
     assert sum(r[k] for k in TERMS) == pytest.approx(expected, rel=1e-6)
     assert r["acceleration"] == r["turning"] == 0.0
+    # at another speed only base power x time and the speed losses change: P_base / v + k_v v per metre
+    fast = route_terms(sc, waypoints, speed=1.0)
+    assert fast["terrain"] == pytest.approx(r["terrain"], rel=1e-9)
+    assert fast["time_s"] == pytest.approx(r["time_s"] * model.config.nominal_speed, rel=1e-9)
+    assert fast["base"] + fast["speed_losses"] == pytest.approx(
+        (model.config.p_base / 1.0 + model.config.k_v * 1.0) * fast["length_m"], rel=1e-9)
+    with pytest.raises(ValueError, match="speed must be > 0 m/s, got 0"):
+        route_terms(sc, waypoints, speed=0)
 
 
 def test_episode_gap_reads_an_episode_record():

@@ -85,30 +85,37 @@ def driven_terms(scenario, xy: np.ndarray, dt: float, model: EnergyModel | None 
                 stopped_s=float(dt * np.sum(speed < 0.05)))
 
 
-def route_terms(scenario, waypoints: np.ndarray, model: EnergyModel | None = None) -> dict[str, float]:
-    """The same terms (J) of the planned route through ``waypoints`` at the nominal speed (no acceleration or
-    turning: the planner prices neither), plus ``time_s`` and ``length_m``."""
+def route_terms(scenario, waypoints: np.ndarray, model: EnergyModel | None = None,
+                speed: float | None = None) -> dict[str, float]:
+    """The same terms (J) of the planned route through ``waypoints`` at ``speed`` (default: the nominal speed the
+    planner assumes), with no acceleration or turning (the planner prices neither), plus ``time_s`` and
+    ``length_m``."""
     model = model or EnergyModel()
+    speed = model.config.nominal_speed if speed is None else speed
+    if not speed > 0:
+        raise ValueError(f"the route's speed must be > 0 m/s, got {speed}")
     xy = np.asarray(waypoints, np.float64)
     z = scenario.terrain.height_at(xy[:, 0], xy[:, 1])
     length = np.linalg.norm(np.column_stack([np.diff(xy, axis=0), np.diff(z)]), axis=1)
-    duration = length / model.config.nominal_speed
+    duration = length / speed
     zeros = np.zeros_like(length)
     terms = _priced(model, scenario, xy[:-1], xy[1:], duration, zeros, zeros)
     return dict(terms, time_s=float(duration.sum()), length_m=float(length.sum()))
 
 
-def episode_gap(scenario, record: dict, dt: float) -> dict:
-    """Driven and oracle terms of one episode record (``positions``, ``oracle_waypoints``, ``row``)."""
+def episode_gap(scenario, record: dict, dt: float, route_speed: float | None = None) -> dict:
+    """Driven and oracle terms of one episode record (``positions``, ``oracle_waypoints``, ``row``), the oracle
+    route priced at ``route_speed`` (default: the nominal speed)."""
     driven = driven_terms(scenario, np.asarray(record["positions"]), dt)
-    oracle = route_terms(scenario, np.asarray(record["oracle_waypoints"]))
+    oracle = route_terms(scenario, np.asarray(record["oracle_waypoints"]), speed=route_speed)
     return dict(driven=driven, oracle=oracle, measured_J=record["row"]["energy_J"],
                 oracle_J=record["row"]["oracle_energy_J"], reached=bool(record["row"]["reached"]))
 
 
-def run_gaps(run_dir):
+def run_gaps(run_dir, route_speed: float | None = None):
     """A run's ``config.yaml`` and ``(index, episode_gap)`` for each episode its evaluation recorded
-    (``<run_dir>/episodes/<k>.json``), in episode order, each priced on its own map."""
+    (``<run_dir>/episodes/<k>.json``), in episode order, each priced on its own map (the oracle route at
+    ``route_speed``, default the nominal speed)."""
     run_dir = Path(run_dir)
     cfg = OmegaConf.load(run_dir / "config.yaml")
     files = sorted((run_dir / "episodes").glob("*.json"), key=lambda p: int(p.stem))
@@ -118,7 +125,7 @@ def run_gaps(run_dir):
     for path in files:
         record = json.loads(path.read_text())
         scenario = make_scenario(cfg.scenario.name, record["map_seed"], **dict(cfg.scenario.params))
-        gaps.append((record["index"], episode_gap(scenario, record, 1.0 / cfg.env.control_hz)))
+        gaps.append((record["index"], episode_gap(scenario, record, 1.0 / cfg.env.control_hz, route_speed)))
     return cfg, gaps
 
 
