@@ -1,0 +1,10 @@
+- experiment=demo
+- algo=pursuit
+- algo.route=oracle
+- scenario=hill
+- scenario.eval_map_offset=500
+- algo.route_interpolate=True
+- algo.pursuit_turn_gain=1.0
+- algo.pursuit_speed=1.0
+- eval.episodes=20
+- eval.workers=1
