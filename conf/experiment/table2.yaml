@@ -12,8 +12,8 @@
 #       ablation=full,no_embedding,no_tightening,route_distance,route_oracle,no_route hydra.sweep.dir=outputs/sweeps/table2/hill
 #   quasinav-train -m experiment=table2 hydra/launcher=local scenario=directional \
 #       ablation=no_embedding,no_tightening,route_oracle,no_route hydra.sweep.dir=outputs/sweeps/table2/directional
-#   (the same for undulating). Chunks run so far (results/runs/table2): <scenario>_012 (seed=0,1,2) for all three
-#   scenarios and directional_34, undulating_34 (seed=3,4); still to run: the hill's seed=3,4 into hill_34.
+#   (the same for undulating). The chunks in results/runs/table2: <scenario>_012 (seed=0,1,2) and <scenario>_34
+#   (seed=3,4) for all three scenarios: 5 seeds per cell.
 #   quasinav-aggregate --in outputs/sweeps/table2 --archive results/runs/table2 --out results/tables/table2
 #   quasinav-aggregate --in results/runs/table2 results/runs/quasimetric_routes results/runs/table1 \
 #       --select algo.name=quasinav --out results/tables/table2

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=hill
+- ablation=no_tightening
+- experiment=table2

@@ -1,0 +1,4 @@
+- seed=3
+- scenario=hill
+- ablation=route_distance
+- experiment=table2

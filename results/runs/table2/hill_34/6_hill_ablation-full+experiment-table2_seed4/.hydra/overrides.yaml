@@ -1,0 +1,4 @@
+- seed=4
+- scenario=hill
+- ablation=full
+- experiment=table2

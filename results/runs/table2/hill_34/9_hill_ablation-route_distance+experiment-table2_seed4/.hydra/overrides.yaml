@@ -1,0 +1,4 @@
+- seed=4
+- scenario=hill
+- ablation=route_distance
+- experiment=table2
