@@ -39,9 +39,9 @@ def main(argv=None) -> None:
              f"- run: `{args.run}` ({cfg.scenario.name}, {cfg.algo.name}, ablation {cfg.ablation}, seed {cfg.seed}); "
              f"{len(gaps)} held-out episodes, {len(reached)} reached the goal (the sums below are over those)", "",
              "Both sides priced by the same energy model terms on the episode's map: the driven side step by step "
-             f"from the 10 Hz positions, the oracle route segment by segment at {args.route_speed:g} m/s (the planner's "
-             f"nominal speed is {EnergyModel().config.nominal_speed:g} m/s; the route has no acceleration or turning "
-             "term).", "",
+             f"from the 10 Hz positions, the oracle route segment by segment at {args.route_speed:g} m/s (the "
+             f"planner's nominal speed is {EnergyModel().config.nominal_speed:g} m/s; the route has no acceleration or "
+             "turning term).", "",
              "| term | driven (J) | oracle route (J) | excess (J) | share of the excess |", "|---|---|---|---|---|"]
     for k in TERMS:
         d, o = total["driven"][k], total["oracle"][k]
@@ -51,7 +51,8 @@ def main(argv=None) -> None:
               f"{sum(g['measured_J'] for g in reached) / sum(g['oracle_J'] for g in reached):.3f} "
               f"(driven terms / episode energy: {driven / sum(g['measured_J'] for g in reached):.3f})",
               f"- time: {total['driven']['time_s']:.0f} s driven vs {total['oracle']['time_s']:.0f} s at "
-              f"{args.route_speed:g} m/s; path length {total['driven']['length_m']:.0f} m vs {total['oracle']['length_m']:.0f} m; "
+              f"{args.route_speed:g} m/s; path length {total['driven']['length_m']:.0f} m vs "
+              f"{total['oracle']['length_m']:.0f} m; "
               f"mean speed {total['driven']['length_m'] / total['driven']['time_s']:.2f} m/s; stopped (< 0.05 m/s) "
               f"{sum(g['driven']['stopped_s'] for g in reached):.0f} s", "",
               "| episode | reached | driven J | oracle J | time s (driven / oracle) | length m (driven / oracle) |",

@@ -220,7 +220,7 @@ class AlgoConfig:
     route: RouteMode = RouteMode.none
     # residual actor on a pure-pursuit prior towards the route point (or the goal without a route)
     pursuit_prior: bool = True
-    pursuit_turn_gain: float = DEFAULT_TURN_GAIN  # the prior's turn rate (rad/s) per rad of bearing to the steering point
+    pursuit_turn_gain: float = DEFAULT_TURN_GAIN  # the prior's turn rate (rad/s) per rad of bearing to the point
     pursuit_speed: float = DEFAULT_PURSUIT_SPEED  # m/s the prior drives at (the oracle's nominal speed)
     route_stride: int = 2  # map samples per graph node
     route_lookahead: float = 2.0  # m along the route to the steering point
