@@ -1,0 +1,4 @@
+- seed=0
+- scenario=hill
+- algo=cpo
+- experiment=table1_pybullet
