@@ -217,8 +217,9 @@ class RouteGuidance(TensorDictModuleBase):
             arc[move] += np.linalg.norm(xy[nxt[move]] - xy[ahead[move]], axis=-1)
             ahead = np.where(move, nxt, ahead)
             passed.append(ahead)
-        going = np.arange(n) if self.straighten > 0 else np.arange(0)
-        passed = np.stack(passed, 1)  # (n, hops): the route nodes each node's walk has passed
+        if not self.reach_hops:  # no straightening
+            return ahead
+        going, passed = np.arange(n), np.stack(passed, 1)  # passed (n, hops): the route nodes each walk has passed
         for _ in range(self.reach_hops):  # string-pulling: move on while the chord keeps close to the route
             nxt = succ[ahead[going]]
             valid = nxt >= 0
