@@ -155,3 +155,19 @@ def test_failure_reasons_each_detected():
     got = failure_reason(pitch, roll, up_z, progress, elapsed=6.0, off_map=off)
     assert got.tolist() == [Failure.NONE, Failure.TIP, Failure.ROLL, Failure.FLIP, Failure.STUCK, Failure.OFF_MAP]
     assert failure_reason(0.0, 0.0, 1.0, 0.0, elapsed=1.0) == Failure.NONE  # too early to be stuck
+
+
+def test_safety_rules_name_a_nan_input_unless_told_the_caller_checked():
+    deg = math.radians
+    pitch, roll = torch.tensor([0.0, deg(36), 0.0]), torch.tensor([0.0, 0.0, deg(41)])
+    up_z, progress = torch.tensor([1.0, 0.8, 0.7]), torch.ones(3)
+    for validate in (True, False):
+        got = failure_reason(pitch, roll, up_z, progress, elapsed=6.0, validate=validate)
+        assert got.dtype == torch.int64 and got.tolist() == [Failure.NONE, Failure.TIP, Failure.ROLL]
+    nan = torch.tensor([float("nan"), 0.0, 0.0])
+    with pytest.raises(ValueError, match="pitch"):
+        failure_reason(nan, roll, up_z, progress, elapsed=6.0)
+    with pytest.raises(ValueError, match="slope"):
+        is_unsafe(nan, pitch, roll)
+    assert failure_reason(nan, roll, up_z, progress, elapsed=6.0, validate=False).tolist()[1:] == [0, Failure.ROLL]
+    assert is_unsafe(torch.zeros(3), pitch, roll, validate=False).tolist() == [False, True, True]

@@ -17,10 +17,10 @@ def relu(x):
 
 
 def where(cond, a, b):
-    """Elementwise ``a if cond else b``; ``a`` and ``b`` may be Python scalars."""
-    if isinstance(cond, torch.Tensor):
-        return torch.where(cond, torch.as_tensor(a, dtype=torch.get_default_dtype(), device=cond.device),
-                           torch.as_tensor(b, dtype=torch.get_default_dtype(), device=cond.device))
+    """Elementwise ``a if cond else b``, in torch if any argument is a tensor; ``a`` and ``b`` may be Python
+    scalars (two floats give torch's default dtype, two ints int64) and ``cond`` a Python bool."""
+    if any(isinstance(x, torch.Tensor) for x in (cond, a, b)):
+        return torch.where(torch.as_tensor(cond), a, b)
     return np.where(cond, a, b)
 
 

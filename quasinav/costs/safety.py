@@ -30,16 +30,18 @@ class Failure(IntEnum):
     OFF_MAP = 5  # left the map
 
 
-def is_unsafe(slope, pitch, roll, restricted=False, config: SafetyConfig = SafetyConfig()):
+def is_unsafe(slope, pitch, roll, restricted=False, config: SafetyConfig = SafetyConfig(), validate: bool = True):
     """0/1-style boolean: terrain slope or |pitch| over 25 deg, |roll| over 20 deg, or a restricted zone.
 
     Angles in radians. ``restricted`` (bool array) marks restricted zones such as obstacle cells.
+    ``validate=False`` skips the NaN/inf checks (for callers that checked their inputs already).
 
     >>> bool(is_unsafe(slope=math.radians(30), pitch=0.0, roll=0.0))
     True
     """
-    for name, value in (("slope", slope), ("pitch", pitch), ("roll", roll)):
-        check_finite(name, value)
+    if validate:
+        for name, value in (("slope", slope), ("pitch", pitch), ("roll", roll)):
+            check_finite(name, value)
     c = config
     return (
         (slope > math.radians(c.unsafe_slope_deg))
@@ -49,17 +51,20 @@ def is_unsafe(slope, pitch, roll, restricted=False, config: SafetyConfig = Safet
     )
 
 
-def failure_reason(pitch, roll, up_z, progress, elapsed, off_map=False, config: SafetyConfig = SafetyConfig()):
+def failure_reason(pitch, roll, up_z, progress, elapsed, off_map=False, config: SafetyConfig = SafetyConfig(),
+                   validate: bool = True):
     """The :class:`Failure` code per element (highest-priority reason first: off-map, flip, tip, roll, stuck).
 
     ``up_z`` is the world z-component of the body's up axis, ``progress`` the distance (m) covered over the
     last ``stuck_time`` seconds and ``elapsed`` the episode time (s); stuck needs ``elapsed >= stuck_time``.
+    ``validate=False`` skips the NaN/inf checks, as in :func:`is_unsafe`.
 
     >>> int(failure_reason(pitch=0.7, roll=0.0, up_z=0.76, progress=1.0, elapsed=1.0))
     1
     """
-    for name, value in (("pitch", pitch), ("roll", roll), ("up_z", up_z), ("progress", progress)):
-        check_finite(name, value)
+    if validate:
+        for name, value in (("pitch", pitch), ("roll", roll), ("up_z", up_z), ("progress", progress)):
+            check_finite(name, value)
     c = config
     stuck = (progress < c.stuck_distance) & (elapsed >= c.stuck_time)
     code = where(stuck, int(Failure.STUCK), int(Failure.NONE))

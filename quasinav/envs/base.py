@@ -339,8 +339,8 @@ class TerrainNavEnv(EnvBase):
         at_p1, at_mid = cells[:, 0], cells[:, 1]
         unsafe = is_unsafe(
             maps.cell("slope", index=at_p1), st["pitch"], st["roll"],
-            restricted=maps.cell("obstacle_mask", index=at_p1) > 0, config=self.safety,
-        ).float()
+            restricted=maps.cell("obstacle_mask", index=at_p1) > 0, config=self.safety, validate=False,
+        ).float()  # validate=False: the state is checked above, the map heights when the map was built
         t = Transition(
             dd=dd, dz=dz, crr=maps.cell("rolling_resistance", index=at_mid),
             v_soil=maps.cell("nominal_speed", index=at_mid), heading=heading,
@@ -363,6 +363,7 @@ class TerrainNavEnv(EnvBase):
         fail = failure_reason(
             st["pitch"], st["roll"], st["up_z"], progress=_length(p1 - self._trail[:, 0]),
             elapsed=self._steps.float() * dt, off_map=~self.maps.inside(p1, self.edge_margin), config=self.safety,
+            validate=False,
         )
         failed = fail != int(Failure.NONE)
         distance = _length(self._goals - p1)

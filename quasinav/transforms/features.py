@@ -16,6 +16,8 @@ Example:
 
 from __future__ import annotations
 
+import functools
+
 import torch
 from torchrl.data import Unbounded
 from torchrl.envs import Transform
@@ -56,13 +58,25 @@ def plane_fit(elevation_patch: torch.Tensor, spacing: float, window: int | None)
     Exact on planes; the gradient is (dz/d forward, dz/d left).
     """
     z = _central(elevation_patch, window)
-    w = z.shape[-1]
-    u = (torch.arange(w, dtype=z.dtype, device=z.device) - (w - 1) / 2) * spacing
-    denom = w * (u**2).sum()
+    u, denom = _plane_axis(z.shape[-1], spacing, z.dtype, z.device)
     gx = (z * u[:, None]).sum((-2, -1)) / denom
     gy = (z * u[None, :]).sum((-2, -1)) / denom
     fit = z.mean((-2, -1), keepdim=True) + gx[..., None, None] * u[:, None] + gy[..., None, None] * u[None, :]
     return torch.stack([gx, gy], dim=-1), z - fit
+
+
+@functools.lru_cache(maxsize=16)
+def _plane_axis(w: int, spacing: float, dtype: torch.dtype, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """The window's sample offsets ``u`` (m) and the fit's denominator ``w * sum(u^2)``, built once per window:
+    the env computes the features every step, for a few robots at a time, so the fixed ops add up."""
+    u = (torch.arange(w, dtype=dtype, device=device) - (w - 1) / 2) * spacing
+    return u, w * (u**2).sum()
+
+
+@functools.lru_cache(maxsize=8)
+def _soil_column(field: str, device: torch.device) -> torch.Tensor:
+    """:func:`soil_table` as a tensor on ``device``, built once."""
+    return torch.as_tensor(soil_table(field), device=device)
 
 
 class FeatureTransform(Transform):
@@ -183,8 +197,7 @@ class Friction(_PatchFeature):
     default_in_keys, default_out_key = ("class_patch",), "friction"
 
     def compute(self, classes):
-        mu = torch.as_tensor(soil_table("mu"), device=classes.device)
-        return mu[_central(classes, self.window).long()].mean((-2, -1))[..., None]
+        return _soil_column("mu", classes.device)[_central(classes, self.window).long()].mean((-2, -1))[..., None]
 
 
 class ObstacleDensity(_PatchFeature):
