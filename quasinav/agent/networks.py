@@ -21,12 +21,15 @@ from torch import nn
 from torchrl.modules import MLP, NormalParamExtractor, ProbabilisticActor, TanhNormal, ValueOperator
 
 from quasinav.agent.modules import LeanModule
+from quasinav.costs import EnergyConfig
 from quasinav.quasimetrics import StateActionEmbedding, make_head
 from quasinav.transforms.quasimetric_state import QM_FRAMES, local_frame, qm_state_size
 
-__all__ = ["PursuitPrior", "QuasimetricModel", "QuasimetricFeatures", "ResidualQuasimetricValue", "make_actor",
-           "policy_distribution",
-           "make_critic"]
+__all__ = ["DEFAULT_PURSUIT_SPEED", "DEFAULT_TURN_GAIN", "PursuitPrior", "QuasimetricModel", "QuasimetricFeatures",
+           "ResidualQuasimetricValue", "make_actor", "policy_distribution", "make_critic"]
+
+DEFAULT_TURN_GAIN = 2.0  # the pursuit prior's turn rate, rad/s per rad of bearing
+DEFAULT_PURSUIT_SPEED = EnergyConfig().nominal_speed  # m/s: the pursuit prior drives at the oracle's nominal speed
 
 
 class QuasimetricModel(nn.Module):
@@ -102,8 +105,8 @@ class PursuitPrior(nn.Module):
     offset to the point (``route_vector`` or ``goal_vector``).
     """
 
-    def __init__(self, net: nn.Module, low: torch.Tensor, high: torch.Tensor, speed: float = 0.8,
-                 turn_gain: float = 2.0):
+    def __init__(self, net: nn.Module, low: torch.Tensor, high: torch.Tensor, speed: float = DEFAULT_PURSUIT_SPEED,
+                 turn_gain: float = DEFAULT_TURN_GAIN):
         super().__init__()
         self.net, self.speed, self.turn_gain = net, speed, turn_gain
         self.register_buffer("low", low.float())
@@ -123,7 +126,8 @@ class PursuitPrior(nn.Module):
 
 
 def make_actor(in_key: str, in_dim: int, low: torch.Tensor, high: torch.Tensor, hidden: int,
-               prior_key: str | None = None, turn_gain: float = 2.0, speed: float = 0.8) -> ProbabilisticActor:
+               prior_key: str | None = None, turn_gain: float = DEFAULT_TURN_GAIN,
+               speed: float = DEFAULT_PURSUIT_SPEED) -> ProbabilisticActor:
     """Goal-conditioned Tanh-Normal policy over (v, omega) within the bounds ``low``/``high`` (2,).
 
     With ``prior_key`` (a body-frame steering offset) the policy is a residual on :class:`PursuitPrior`, driving

@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 from quasinav.agent.algorithms import ALGORITHMS
 from quasinav.agent.distributions import TAIL_DFS
 from quasinav.agent.env_factory import BACKENDS
+from quasinav.agent.networks import DEFAULT_PURSUIT_SPEED, DEFAULT_TURN_GAIN
 from quasinav.planning.route_field import ROUTE_MODES
 from quasinav.quasimetrics import HEADS
 from quasinav.safe import TIGHTENERS
@@ -185,10 +186,6 @@ class QuasimetricConfig:
                              f"got quasimetric.loss={option(self.loss)}")
 
 
-DEFAULT_TURN_GAIN = 2.0  # the pursuit prior's turn rate, rad/s per rad of bearing
-DEFAULT_PURSUIT_SPEED = 0.8  # m/s, the pursuit prior's speed
-
-
 @dataclass
 class AlgoConfig:
     """The algorithm (quasinav.agent.algorithms): CPO-family (quasinav, cpo), first-order (ppo_lag, ppo, qrl),
@@ -253,16 +250,15 @@ class AlgoConfig:
             _positive(f"algo.{key}", getattr(self, key))
         _non_negative("algo.route_margin_deg", self.route_margin_deg)
         _non_negative("algo.route_straighten", self.route_straighten)
-        if self.route_interpolate and self.route == RouteMode.none:
-            raise ValueError("algo.route_interpolate=true blends the route's steering points, but algo.route=none "
-                             "plans no route: set algo.route or leave algo.route_interpolate false")
         for key, default in (("pursuit_turn_gain", DEFAULT_TURN_GAIN), ("pursuit_speed", DEFAULT_PURSUIT_SPEED)):
             if not self.pursuit_prior and getattr(self, key) != default:
                 raise ValueError(f"algo.{key}={getattr(self, key)} sets the pursuit prior, but algo.pursuit_prior="
                                  f"false: set algo.pursuit_prior=true or leave algo.{key} at its default {default}")
-        if self.route_straighten > 0 and self.route == RouteMode.none:
-            raise ValueError(f"algo.route_straighten={self.route_straighten} straightens the route's steering points, "
-                             "but algo.route=none plans no route: set algo.route or leave algo.route_straighten 0")
+        for key, off in (("route_interpolate", False), ("route_straighten", 0.0)):
+            if self.route == RouteMode.none and getattr(self, key) != off:
+                value, unset = (str(v).lower() for v in (getattr(self, key), off))  # as the overrides spell them
+                raise ValueError(f"algo.{key}={value} moves the route's steering points, but algo.route=none plans no "
+                                 f"route: set algo.route or leave algo.{key}={unset}")
         if self.student_t_df not in TAIL_DFS:
             raise ValueError(f"algo.student_t_df must be one of {TAIL_DFS} (a closed-form tail mass), "
                              f"got {self.student_t_df}")

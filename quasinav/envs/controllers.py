@@ -26,6 +26,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from quasinav.costs import EnergyConfig
 from quasinav.planning import oracle_plan
 
 __all__ = ["OraclePursuitPolicy"]
@@ -38,14 +39,15 @@ class OraclePursuitPolicy(TensorDictModuleBase):
         paths: N paths (one per env of a batch ``[N]``), each ``(K_i, 2)`` world (x, y) waypoints from start
             to goal.
         lookahead: metres of arc between the nearest waypoint and the aim point.
-        speed: cruise speed (m/s).
+        speed: cruise speed (m/s; default the oracle's nominal speed).
         omega_max: yaw-rate bound (rad/s).
     """
 
     in_keys = ["pose", "goal_vector"]
     out_keys = ["action"]
 
-    def __init__(self, paths: Sequence, lookahead: float = 1.0, speed: float = 0.8, omega_max: float = 2.0):
+    def __init__(self, paths: Sequence, lookahead: float = 1.0, speed: float = EnergyConfig().nominal_speed,
+                 omega_max: float = 2.0):
         super().__init__()
         if not paths or lookahead <= 0 or speed <= 0 or omega_max <= 0:
             raise ValueError("need paths and positive lookahead, speed and omega_max")
