@@ -131,6 +131,8 @@ def test_rewards_penalise_cost():
     cheap, dear = _transition(-0.1), _transition(0.3)
     for kind in KINDS:
         assert c.reward(kind, cheap) > c.reward(kind, dear)
+        assert c.reward(kind, dear, cost=c.cost(kind, dear)) == c.reward(kind, dear)  # a passed cost is used as is
+        assert c.reward(kind, dear, cost=0.0) == c.reward(kind, _transition(0.0), cost=0.0)
     unsafe = _transition(0.0)
     unsafe.unsafe = np.ones(1)
     assert c.reward("hill", unsafe) == pytest.approx(c.reward("hill", _transition(0.0)) - c.config.lambda_safety)

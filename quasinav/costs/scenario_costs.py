@@ -131,10 +131,11 @@ class ScenarioCosts:
             return self.terrain_cost(t) * self.direction_factor(t.heading, t.phi)
         raise ValueError(f"unknown scenario kind {kind!r}; expected one of {SCENARIO_KINDS}")
 
-    def reward(self, kind: str, t: Transition, validate: bool = True):
-        """The paper's reward of scenario ``kind`` (equations for r in scenarios 1-3)."""
+    def reward(self, kind: str, t: Transition, validate: bool = True, cost=None):
+        """The paper's reward of scenario ``kind`` (equations for r in scenarios 1-3); ``cost``: :meth:`cost` of
+        ``t`` if the caller has it already."""
         c = self.config
-        cost = self.cost(kind, t, validate)
+        cost = self.cost(kind, t, validate) if cost is None else cost
         if kind == "undulating":
             return -(c.alpha_energy * cost + c.lambda_time * t.dt)
         if kind == "hill":

@@ -347,7 +347,7 @@ class TerrainNavEnv(EnvBase):
             phi=maps.cell("grain", index=at_mid), dt=dt, unsafe=unsafe,
         )
         cost = self.costs.cost(self.kind, t, validate=False)
-        paper_reward = self.costs.reward(self.kind, t, validate=False)
+        paper_reward = self.costs.reward(self.kind, t, validate=False, cost=cost)
         speed = torch.sqrt(dd * dd + dz * dz) / dt  # along the ground: P_terrain's v is the speed on the slope
         energy = self.energy_model.step_energy(
             speed=speed, accel=(speed - self._speed) / dt, omega=_wrap(st["yaw"] - yaw0) / dt,
