@@ -1,0 +1,4 @@
+- seed=1
+- scenario=hill
+- algo=cpo
+- experiment=table1_pybullet

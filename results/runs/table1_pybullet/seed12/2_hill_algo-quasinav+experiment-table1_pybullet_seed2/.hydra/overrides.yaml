@@ -1,0 +1,4 @@
+- seed=2
+- scenario=hill
+- algo=quasinav
+- experiment=table1_pybullet

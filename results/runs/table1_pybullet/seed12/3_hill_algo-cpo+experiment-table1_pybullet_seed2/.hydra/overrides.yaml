@@ -1,0 +1,4 @@
+- seed=2
+- scenario=hill
+- algo=cpo
+- experiment=table1_pybullet
