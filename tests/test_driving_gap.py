@@ -78,6 +78,21 @@ def test_episode_gap_reads_an_episode_record():
     gap = episode_gap(sc, record, 0.1)
     assert gap["reached"] and gap["measured_J"] == 20.0
     assert gap["driven"]["length_m"] == pytest.approx(0.2) and gap["oracle"]["length_m"] == pytest.approx(0.2)
+    assert "margin" not in gap  # no planner margin, no margin route
+
+
+def test_episode_gap_prices_the_margin_route_between_the_episodes_ends():
+    from quasinav.planning import margin_plan
+    from quasinav.terrain import make_scenario
+
+    sc = make_scenario("hill", seed=0)
+    route = margin_plan(sc, sc.start, sc.goal, 0.0).waypoints
+    record = dict(positions=[list(sc.start), list(sc.goal)], oracle_waypoints=route[1:-1].tolist(),
+                  row=dict(energy_J=1.0, oracle_energy_J=1.0, reached=1.0))
+    gap = episode_gap(sc, record, 0.1, margin_deg=5.0)
+    expected = route_terms(sc, margin_plan(sc, sc.start, route[-2], 5.0).waypoints)
+    assert gap["margin"] == pytest.approx(expected)
+    assert sum(gap["margin"][k] for k in TERMS) > sum(gap["oracle"][k] for k in TERMS)  # the margin detours
 
 
 def test_script_reports_a_smoke_runs_episodes(tmp_path):
@@ -89,14 +104,15 @@ def test_script_reports_a_smoke_runs_episodes(tmp_path):
     from quasinav.training.loop import run
 
     cfg = compose_config("train", ["experiment=smoke", "logger=none", "algo=pursuit", "algo.route=oracle",
-                                   "eval.max_steps=600", "eval.episodes=1"])
+                                   "algo.route_margin_deg=5", "eval.max_steps=600", "eval.episodes=1"])
     run(cfg, tmp_path / "run")
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, str(root / "scripts" / "driving_gap.py"), "--run", str(tmp_path / "run"),
                           "--out", str(tmp_path / "gap.md")], capture_output=True, text=True, cwd=root)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1].startswith("driven_over_oracle_energy: ")
-    assert "| turning |" in (tmp_path / "gap.md").read_text()
+    report = (tmp_path / "gap.md").read_text()
+    assert "| turning |" in report and "| term | driven (J) | margin route (J) | oracle route (J) |" in report
 
 
 def test_driving_along_the_grain_is_priced_with_the_direction_factor():

@@ -11,7 +11,6 @@ from quasinav.agent.algorithms import ALGORITHMS
 from quasinav.agent.env_factory import BACKENDS
 from quasinav.agent.networks import ResidualQuasimetricValue
 from quasinav.config.compose import compose_config
-from quasinav.planning.route_field import ROUTE_MODES
 from quasinav.quasimetrics import HEADS
 from quasinav.safe import TIGHTENERS, FixedTightening, NoTightening, PITightening
 from quasinav.terrain import SCENARIO_NAMES

@@ -7,7 +7,16 @@ import numpy as np
 import pytest
 
 from quasinav.costs import EnergyModel
-from quasinav.planning import NoPathError, build_cost_graph, oracle_plan, path_cost, path_energy, straight_line_cost
+from quasinav.planning import (
+    NoPathError,
+    build_cost_graph,
+    margin_plan,
+    oracle_plan,
+    path_cost,
+    path_energy,
+    straight_line_cost,
+    with_margin,
+)
 from quasinav.terrain import TerrainMap, make_scenario, plane_scenario
 from reference_checks import heap_dijkstra
 
@@ -146,3 +155,46 @@ def test_oracle_errors_are_clear():
     walled = dataclasses.replace(open_field, terrain=TerrainMap(t.heights, t.classes, t.resolution, obstacles=wall))
     with pytest.raises(NoPathError):
         oracle_plan(walled.terrain, walled.start, walled.goal, walled)
+
+
+def test_with_margin_tightens_the_three_limits_and_refuses_a_margin_past_them():
+    sc = make_scenario("hill", seed=0)
+    tight = with_margin(sc, 5.0)
+    for key in ("unsafe_slope_deg", "unsafe_pitch_deg", "unsafe_roll_deg"):
+        assert getattr(tight.safety, key) == getattr(sc.safety, key) - 5.0
+    assert tight.safety.fail_roll_deg == sc.safety.fail_roll_deg and tight.terrain is sc.terrain
+    with pytest.raises(ValueError, match="margin_deg must be >= 0 .* got 20.0"):
+        with_margin(sc, 20.0)  # the roll limit is 20 deg
+    with pytest.raises(ValueError, match="got -1"):
+        with_margin(sc, -1.0)
+
+
+def test_margin_plan_is_the_oracle_at_no_margin_and_never_cheaper_with_one():
+    for seed in (0, 3):
+        sc = make_scenario("hill", seed=seed)
+        free = oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+        same = margin_plan(sc, sc.start, sc.goal, 0.0)
+        np.testing.assert_allclose(same.waypoints[1:-1], free.waypoints)  # plus the legs from start and to goal
+        assert same.cost == pytest.approx(free.cost)
+        tight = margin_plan(sc, sc.start, sc.goal, 5.0)
+        graph = build_cost_graph(with_margin(sc, 5.0))
+        inner = tight.waypoints[1:-1] if len(tight.waypoints) > 2 else tight.waypoints
+        nodes = [graph.node_of(*p, sc.terrain) for p in inner]
+        assert graph.safe[nodes].all()  # every graph node it visits keeps the margin
+        assert tight.cost >= free.cost - 1e-6
+        assert np.linalg.norm(np.diff(tight.waypoints, axis=0), axis=1).min() > 0  # no empty legs
+
+
+def test_margin_plan_snaps_a_start_beyond_the_margin_to_the_nearest_kept_cell():
+    sc = make_scenario("hill", seed=0)
+    tight = with_margin(sc, 5.0)
+    steep = (sc.terrain.slope > tight.safety.unsafe_slope) & (sc.terrain.slope <= sc.safety.unsafe_slope)
+    i, j = np.argwhere(steep)[0]
+    start = tuple(float(v) for v in sc.terrain.xy_of(i, j))
+    plan = margin_plan(sc, start, sc.goal, 5.0)
+    np.testing.assert_allclose(plan.waypoints[0], start)
+    graph = build_cost_graph(tight)
+    assert not np.diff(graph.matrix.indptr)[graph.node_of(*start, sc.terrain)]  # the margin drops its cell
+    kept = np.flatnonzero(np.diff(graph.matrix.indptr) > 0)
+    nearest = np.linalg.norm(graph.xy[kept] - np.asarray(start), axis=1).min()
+    assert np.linalg.norm(plan.waypoints[1] - np.asarray(start)) == pytest.approx(nearest)

@@ -8,7 +8,10 @@ positions at every control step and the oracle's waypoints; on the episode's map
   turn rate and pitch, with the soil under the robot: base power x time, acceleration, speed losses
   (``k_v v^2``), terrain (rolling resistance + climbing) and turning (skid-steer scrub);
 * the **oracle** energy is the route's, segment by segment at the nominal speed, as the planner prices it:
-  base x time, speed losses and terrain; a planned route has no acceleration or turning term.
+  base x time, speed losses and terrain; a planned route has no acceleration or turning term;
+* with a planner margin (``algo.route_margin_deg`` > 0), the **margin** route is priced the same way: the
+  cheapest route on the graph that keeps the margin (:func:`~quasinav.planning.margin_plan`), what the
+  margin's detour alone costs; the driven excess over it is the driving's.
 
 Both use :meth:`~quasinav.costs.EnergyModel.power_terms` with the soil, friction and grain factor at each
 move's midpoint for its heading (:meth:`~quasinav.terrain.Scenario.effective_crr`), as the env does. The driven
@@ -35,9 +38,10 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from quasinav.costs import EnergyModel
+from quasinav.planning import margin_plan
 from quasinav.terrain import make_scenario
 
-__all__ = ["TERMS", "driven_terms", "route_terms", "episode_gap", "run_gaps", "reached_totals"]
+__all__ = ["TERMS", "driven_terms", "route_terms", "episode_gap", "run_gaps", "reached_totals", "route_margin"]
 
 TERMS = ("base", "acceleration", "speed_losses", "terrain", "turning")
 
@@ -103,37 +107,51 @@ def route_terms(scenario, waypoints: np.ndarray, model: EnergyModel | None = Non
     return dict(terms, time_s=float(duration.sum()), length_m=float(length.sum()))
 
 
-def episode_gap(scenario, record: dict, dt: float, route_speed: float | None = None) -> dict:
+def episode_gap(scenario, record: dict, dt: float, route_speed: float | None = None, margin_deg: float = 0.0) -> dict:
     """Driven and oracle terms of one episode record (``positions``, ``oracle_waypoints``, ``row``), the oracle
-    route priced at ``route_speed`` (default: the nominal speed)."""
-    driven = driven_terms(scenario, np.asarray(record["positions"]), dt)
-    oracle = route_terms(scenario, np.asarray(record["oracle_waypoints"]), speed=route_speed)
-    return dict(driven=driven, oracle=oracle, measured_J=record["row"]["energy_J"],
-                oracle_J=record["row"]["oracle_energy_J"], reached=bool(record["row"]["reached"]))
+    route priced at ``route_speed`` (default: the nominal speed); with ``margin_deg`` > 0 also the ``margin``
+    route's (from the first driven position to the oracle route's end), at the same speed."""
+    positions, oracle_route = np.asarray(record["positions"]), np.asarray(record["oracle_waypoints"])
+    gap = dict(driven=driven_terms(scenario, positions, dt),
+               oracle=route_terms(scenario, oracle_route, speed=route_speed), measured_J=record["row"]["energy_J"],
+               oracle_J=record["row"]["oracle_energy_J"], reached=bool(record["row"]["reached"]))
+    if margin_deg > 0:
+        route = margin_plan(scenario, positions[0], oracle_route[-1], margin_deg).waypoints
+        gap["margin"] = route_terms(scenario, route, speed=route_speed)
+    return gap
+
+
+def route_margin(cfg) -> float:
+    """The degrees a run's planner keeps inside the safety limits (``algo.route_margin_deg``; 0 for runs archived
+    before the setting existed)."""
+    return float(OmegaConf.select(cfg, "algo.route_margin_deg", default=0.0))
 
 
 def run_gaps(run_dir, route_speed: float | None = None):
     """A run's ``config.yaml`` and ``(index, episode_gap)`` for each episode its evaluation recorded
     (``<run_dir>/episodes/<k>.json``), in episode order, each priced on its own map (the oracle route at
-    ``route_speed``, default the nominal speed)."""
+    ``route_speed``, default the nominal speed; the margin route at the run's ``algo.route_margin_deg``)."""
     run_dir = Path(run_dir)
     cfg = OmegaConf.load(run_dir / "config.yaml")
     files = sorted((run_dir / "episodes").glob("*.json"), key=lambda p: int(p.stem))
     if not files:
         raise FileNotFoundError(f"no episodes/<k>.json below {run_dir}: evaluate the run first")
+    margin = route_margin(cfg)
     gaps = []
     for path in files:
         record = json.loads(path.read_text())
         scenario = make_scenario(cfg.scenario.name, record["map_seed"], **dict(cfg.scenario.params))
-        gaps.append((record["index"], episode_gap(scenario, record, 1.0 / cfg.env.control_hz, route_speed)))
+        gaps.append((record["index"], episode_gap(scenario, record, 1.0 / cfg.env.control_hz, route_speed, margin)))
     return cfg, gaps
 
 
 def reached_totals(gaps) -> dict[str, dict[str, float]]:
-    """``{"driven" | "oracle": {term or "time_s" | "length_m": sum}}`` over the episodes of ``gaps`` (as
-    :func:`run_gaps` gives them) that reached the goal, with ``"episodes"``: how many; ValueError if none did."""
+    """``{side: {term or "time_s" | "length_m": sum}}`` over the episodes of ``gaps`` (as :func:`run_gaps` gives
+    them) that reached the goal, with ``"episodes"``: how many; ValueError if none did. Sides: ``driven``,
+    ``oracle`` and, where the gaps have it, ``margin``."""
     reached = [g for _, g in gaps if g["reached"]]
     if not reached:
         raise ValueError("no episode reached the goal: there is no route-to-route comparison to make")
+    sides = [side for side in ("driven", "margin", "oracle") if side in reached[0]]
     return {side: dict({k: sum(g[side][k] for g in reached) for k in (*TERMS, "time_s", "length_m")},
-                       episodes=len(reached)) for side in ("driven", "oracle")}
+                       episodes=len(reached)) for side in sides}

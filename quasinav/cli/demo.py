@@ -2,7 +2,7 @@
 then a held-out evaluation in PyBullet of the learned policy and of a uniformly random policy on the very
 same terrains and start/goal pairs; prints both metric tables and saves the trajectory figure.
 
-    quasinav-demo --out results/demo            # 2-6 minutes on 2 cores (112 s and 347 s on two VMs)
+    quasinav-demo --out results/demo            # 2-8 minutes on 2 cores (112 s and 347-439 s on two VMs)
     quasinav-demo --override iterations=4       # any Hydra override of the training config
     quasinav-demo --report results/main_job.md  # also write the table, command and machine as markdown
 """

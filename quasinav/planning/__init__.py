@@ -1,10 +1,11 @@
 """Planning: the grid-optimal oracle and its cost graph, and A* with a learned quasimetric (Proposition 1)."""
 
-from quasinav.planning.cost_graph import OBJECTIVES, CostGraph, build_cost_graph, edge_offsets
+from quasinav.planning.cost_graph import OBJECTIVES, CostGraph, build_cost_graph, edge_offsets, with_margin
 from quasinav.planning.oracle import (
     NoPathError,
     Plan,
     energy_profile,
+    margin_plan,
     oracle_plan,
     path_cost,
     path_energy,
@@ -23,9 +24,11 @@ __all__ = [
     "CostGraph",
     "build_cost_graph",
     "edge_offsets",
+    "with_margin",
     "NoPathError",
     "energy_profile",
     "Plan",
+    "margin_plan",
     "oracle_plan",
     "path_cost",
     "path_energy",

@@ -10,6 +10,7 @@ depends on direction.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -21,10 +22,27 @@ from quasinav.costs.energy import EnergyModel
 from quasinav.costs.scenario_costs import Transition
 from quasinav.terrain.scenarios import Scenario
 
-__all__ = ["CostGraph", "build_cost_graph", "edge_offsets", "OBJECTIVES"]
+__all__ = ["CostGraph", "build_cost_graph", "edge_offsets", "with_margin", "OBJECTIVES", "SAFETY_LIMITS"]
 
 OBJECTIVES = ("energy", "scenario")
 ROBOT_HALF_WIDTH = RobotConstants().width / 2  # the clearance kept from obstacles
+SAFETY_LIMITS = ("unsafe_slope_deg", "unsafe_pitch_deg", "unsafe_roll_deg")  # what a planner's margin tightens
+
+
+def with_margin(scenario: Scenario, margin_deg: float) -> Scenario:
+    """``scenario`` with its slope, pitch and roll limits ``margin_deg`` degrees tighter (the graph a planner
+    keeping that margin searches; the episode's own safety rules are untouched).
+
+    >>> from quasinav.terrain import plane_scenario
+    >>> with_margin(plane_scenario(), 5.0).safety.unsafe_slope_deg
+    20.0
+    """
+    lowest = min(getattr(scenario.safety, k) for k in SAFETY_LIMITS)
+    if not 0 <= margin_deg < lowest:
+        raise ValueError(f"margin_deg must be >= 0 and below every safety limit ({lowest} deg), got {margin_deg}")
+    safety = dataclasses.replace(scenario.safety, **{k: getattr(scenario.safety, k) - margin_deg
+                                                     for k in SAFETY_LIMITS})
+    return dataclasses.replace(scenario, safety=safety)
 
 
 def edge_offsets(connectivity: int) -> np.ndarray:

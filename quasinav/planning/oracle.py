@@ -15,10 +15,11 @@ from scipy.sparse import csgraph
 
 from quasinav.costs.energy import EnergyModel
 from quasinav.costs.scenario_costs import Transition
-from quasinav.planning.cost_graph import CostGraph, build_cost_graph
+from quasinav.planning.cost_graph import CostGraph, build_cost_graph, with_margin
 from quasinav.terrain.scenarios import Scenario
 
-__all__ = ["Plan", "oracle_plan", "straight_line_cost", "energy_profile", "path_energy", "path_cost", "NoPathError"]
+__all__ = ["Plan", "oracle_plan", "margin_plan", "straight_line_cost", "energy_profile", "path_energy", "path_cost",
+           "NoPathError"]
 
 
 class NoPathError(RuntimeError):
@@ -122,11 +123,58 @@ def oracle_plan(
     dist, pred = csgraph.dijkstra(graph.matrix, indices=s, return_predecessors=True, min_only=False)
     if not np.isfinite(dist[g]):
         raise NoPathError(f"no safe route from {tuple(start)} to {tuple(goal)} on {scenario.name!r}")
+    return _route_plan(scenario, graph, pred, s, g, float(dist[g]))
+
+
+def _route_plan(scenario: Scenario, graph: CostGraph, pred: np.ndarray, s: int, g: int, cost: float,
+                start=None, goal=None) -> Plan:
+    """The :class:`Plan` of the route ``s -> g`` that Dijkstra's predecessors ``pred`` give; with world points
+    ``start`` and ``goal``, also the straight legs from one and to the other (``energy`` and ``length`` include
+    them)."""
     nodes = [g]
     while nodes[-1] != s:
         nodes.append(pred[nodes[-1]])
     nodes = np.array(nodes[::-1])
     cells = np.stack([nodes // graph.shape[1], nodes % graph.shape[1]], axis=-1) * graph.stride
     waypoints = graph.xy[nodes]
+    if start is not None:
+        waypoints = np.vstack([start, waypoints, goal])
+        waypoints = waypoints[np.r_[True, np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-9]]  # no empty legs
     length = float(np.sum(np.linalg.norm(np.diff(waypoints, axis=0), axis=-1)))
-    return Plan(cells, waypoints, float(dist[g]), path_energy(scenario, waypoints), length)
+    return Plan(cells, waypoints, cost, path_energy(scenario, waypoints), length)
+
+
+def margin_plan(scenario: Scenario, start, goal, margin_deg: float) -> Plan:
+    """The cheapest route (true energy) on the grid a planner keeping ``margin_deg`` inside the slope, pitch and
+    roll limits searches: the best any route under that margin can do, to tell the margin's detour from the
+    driving in an episode's excess over :func:`oracle_plan`.
+
+    It runs from ``start``'s cell (or, if the margin drops it, the nearest cell it keeps) to ``goal``'s cell (or
+    the reachable cell nearest it); the straight legs from ``start`` and to ``goal`` are part of the route (the
+    robot must drive them) and of its ``energy`` (``cost`` is the graph's part only).
+
+    Example:
+        >>> from quasinav.terrain import make_scenario
+        >>> sc = make_scenario("hill", seed=0)
+        >>> tight, free = margin_plan(sc, sc.start, sc.goal, 5.0), oracle_plan(sc.terrain, sc.start, sc.goal, sc)
+        >>> bool(tight.energy >= free.energy)
+        True
+    """
+    tightened = with_margin(scenario, margin_deg)
+    graph = build_cost_graph(tightened)
+    start, goal = np.asarray(start, np.float64)[:2], np.asarray(goal, np.float64)[:2]
+    leaves = np.diff(graph.matrix.indptr) > 0  # cells with an edge out
+    if not leaves.any():
+        raise NoPathError(f"no cell keeps a {margin_deg} deg margin on {scenario.name!r}")
+
+    def snap(point, allowed):  # the point's own cell if allowed, else the nearest allowed one
+        own = graph.node_of(*point, scenario.terrain)
+        if allowed[own]:
+            return own
+        candidates = np.flatnonzero(allowed)
+        return candidates[np.argmin(np.linalg.norm(graph.xy[candidates] - point, axis=1))]
+
+    s = snap(start, leaves)
+    dist, pred = csgraph.dijkstra(graph.matrix, indices=s, return_predecessors=True)
+    g = snap(goal, np.isfinite(dist))
+    return _route_plan(scenario, graph, pred, s, g, float(dist[g]), start, goal)

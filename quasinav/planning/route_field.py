@@ -46,7 +46,6 @@ Example:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -57,13 +56,13 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from quasinav.planning import build_cost_graph
+from quasinav.planning.cost_graph import with_margin
 from quasinav.planning.class_cost import class_edge_costs
 from quasinav.transforms.quasimetric_state import QM_SCALE, QuasimetricState, local_frame
 
 __all__ = ["RouteGuidance", "ROUTE_MODES"]
 
 ROUTE_MODES = ("learned", "oracle", "class_cost", "distance")
-_LIMITS = ("unsafe_slope_deg", "unsafe_pitch_deg", "unsafe_roll_deg")
 _CHUNKS = 8  # local-frame edge weights are computed in this many pieces (bounded memory)
 
 
@@ -72,9 +71,7 @@ class _MapGraph:
     weights."""
 
     def __init__(self, scenario, stride: int, state: QuasimetricState, map_id: int, margin_deg: float):
-        s = scenario.safety
-        tightened = dataclasses.replace(s, **{k: getattr(s, k) - margin_deg for k in _LIMITS})
-        graph = build_cost_graph(dataclasses.replace(scenario, safety=tightened), "energy", stride=stride)
+        graph = build_cost_graph(with_margin(scenario, margin_deg), "energy", stride=stride)
         coo = graph.matrix.tocoo()
         self.src, self.dst, self.energy = coo.row, coo.col, coo.data
         self.xy, self.shape, self.n = graph.xy, graph.shape, graph.xy.shape[0]
@@ -133,8 +130,6 @@ class RouteGuidance(TensorDictModuleBase):
             raise ValueError("mode='learned' needs the quasimetric model")
         if not lookahead > 0:
             raise ValueError(f"lookahead must be > 0, got {lookahead}")
-        if not 0 <= margin_deg < min(getattr(sc.safety, k) for sc in scenarios for k in _LIMITS):
-            raise ValueError(f"margin_deg must be >= 0 and below every safety limit, got {margin_deg}")
         if not straighten >= 0:
             raise ValueError(f"straighten must be >= 0 metres, got {straighten}")
         if straighten > 0 and not reach >= lookahead:
