@@ -1,0 +1,5 @@
+- experiment=demo
+- scenario.eval_map_offset=500
+- eval.episodes=20
+- iterations=6
+- logger=csv

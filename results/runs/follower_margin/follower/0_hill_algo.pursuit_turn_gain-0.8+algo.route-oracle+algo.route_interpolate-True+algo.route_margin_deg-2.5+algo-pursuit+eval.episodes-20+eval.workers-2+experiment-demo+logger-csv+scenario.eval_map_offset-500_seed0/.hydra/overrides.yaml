@@ -1,0 +1,11 @@
+- experiment=demo
+- algo=pursuit
+- algo.route=oracle
+- scenario=hill
+- scenario.eval_map_offset=500
+- eval.episodes=20
+- eval.workers=2
+- algo.route_margin_deg=2.5
+- algo.route_interpolate=True
+- algo.pursuit_turn_gain=0.8
+- logger=csv

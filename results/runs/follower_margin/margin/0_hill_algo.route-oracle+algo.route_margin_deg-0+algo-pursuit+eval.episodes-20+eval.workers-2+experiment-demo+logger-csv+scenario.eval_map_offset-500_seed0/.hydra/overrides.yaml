@@ -1,0 +1,9 @@
+- experiment=demo
+- algo=pursuit
+- algo.route=oracle
+- scenario=hill
+- scenario.eval_map_offset=500
+- eval.episodes=20
+- eval.workers=2
+- algo.route_margin_deg=0
+- logger=csv

@@ -1,0 +1,8 @@
+- seed=1
+- scenario=hill
+- algo=quasinav
+- experiment=table1
+- algo.route_interpolate=True
+- algo.pursuit_turn_gain=1.0
+- algo.route_margin_deg=2.5
+- logger=csv

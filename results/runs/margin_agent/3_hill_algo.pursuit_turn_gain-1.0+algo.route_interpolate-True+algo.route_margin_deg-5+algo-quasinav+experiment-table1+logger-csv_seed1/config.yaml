@@ -1,0 +1,99 @@
+seed: 1
+threads: 1
+iterations: 15
+checkpoint_every: 5
+resume: null
+experiment: table1
+ablation: safe_margin
+scenario:
+  name: hill
+  train_maps: 8
+  eval_map_offset: 1000
+  params: {}
+env:
+  backend: twin
+  num_envs: 32
+  max_steps: 600
+  physics_hz: 120
+  control_hz: 10
+  device: cpu
+  goal_bonus: 50.0
+  progress_weight: 1.0
+  failure_penalty: 10.0
+algo:
+  name: quasinav
+  gamma: 0.99
+  gae_lambda: 0.95
+  cost_limit: 0.02
+  target_kl: 0.05
+  fvp_subsample: 5
+  hidden: 128
+  critic_lr: 0.001
+  critic_epochs: 10
+  minibatch_size: 512
+  actor_lr: 0.0003
+  ppo_epochs: 10
+  clip_epsilon: 0.2
+  lagrangian_lr: 0.05
+  use_embedding: true
+  quasimetric_baseline: true
+  shaping: true
+  shaping_weight: 1.0
+  route: learned
+  pursuit_prior: true
+  pursuit_turn_gain: 1.0
+  pursuit_speed: 0.8
+  route_stride: 2
+  route_lookahead: 2.0
+  route_interpolate: true
+  route_straighten: 0.0
+  route_margin_deg: 5.0
+  student_t_df: 1.0
+  reinforce_steps: 1
+  reinforce_max_grad_norm: 1.0
+  replay_size: 50000
+  utd_ratio: 0.02
+  target_tau: 0.005
+  exploration_std: 0.3
+  terp_reward_scale: 0.01
+  terp_patch_spacing: 0.25
+tightening:
+  kind: pi
+  alpha: 0.05
+  eta: 0.5
+  m_max: null
+  margin: 0.01
+quasimetric:
+  head: iqe
+  loss: segment
+  inputs: terrain
+  target: energy
+  frame: local
+  max_segment: 16
+  cost_scale: 0.01
+  dim: 64
+  components: 8
+  hidden: 128
+  lr: 0.001
+  lagrange_lr: 0.01
+  updates_per_iter: 200
+  batch_size: 256
+  buffer_size: 50000
+  offset: 30.0
+  epsilon: 0.05
+  margin: 1.0
+logger:
+  backend: csv
+  mode: offline
+  project: quasinav
+  group: null
+  tags: []
+eval:
+  backend: pybullet
+  episodes: 20
+  seed: 12345
+  max_steps: 600
+  every: 0
+  workers: 1
+  episode_timeout_s: 600.0
+  reverse: false
