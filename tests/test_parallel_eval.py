@@ -9,11 +9,12 @@ import time
 import pytest
 import torch
 
-from quasinav.cli.demo import random_policy_for
+from quasinav.cli.demo import evaluate_random, random_policy_for, start_random_episodes
 from quasinav.config.compose import compose_config
 from quasinav.evaluation.episode_files import episode_path
 from quasinav.evaluation.held_out import EvaluationError, evaluate_policy, held_out_episodes
 from quasinav.evaluation.records import dumps, read_json
+from quasinav.evaluation.worker_pool import BackgroundJob
 
 TWIN = ["eval.backend=twin", "eval.episodes=3", "eval.max_steps=25"]
 
@@ -184,3 +185,29 @@ def test_workers_default_to_the_available_cores_but_never_more_than_the_episodes
     calls = Calls(tmp_path / "calls.txt")
     assert evaluate_policy(cfg, calls, tmp_path)["workers"] == workers
     assert os.getpid() not in [pid for pid, _ in calls.read()]
+
+
+def test_a_background_job_reports_how_its_process_ended():
+    assert BackgroundJob(lambda job: None, "fine").wait() is None
+    assert BackgroundJob(lambda job: os._exit(3), "dies").wait() == "exit code 3"
+    assert BackgroundJob(lambda job: os.kill(os.getpid(), signal.SIGKILL), "killed").wait() == "killed by SIGKILL"
+
+
+def test_the_main_job_runs_the_random_episodes_a_failed_background_evaluation_left(tmp_path, caplog):
+    cfg = _cfg("eval.workers=1")
+    half_done = BackgroundJob(lambda job: os._exit(1), "evaluation that dies first")
+    record = evaluate_random(cfg, tmp_path / "random", half_done)
+    assert record["episodes_run"] == 3 and "exit code 1" in caplog.text
+    assert evaluate_random(cfg, tmp_path / "random", None)["episodes_run"] == 0  # a rerun reuses them
+
+
+def test_the_main_job_records_the_random_episodes_beside_the_training(tmp_path, monkeypatch):
+    monkeypatch.setattr("quasinav.cli.demo.available_cores", lambda: 2)
+    cfg = _cfg("threads=1", "eval.workers=2")
+    started = start_random_episodes(cfg, tmp_path / "random")
+    assert started is not None and started.wait() is None
+    assert evaluate_random(cfg, tmp_path / "random", started)["episodes_run"] == 0  # all recorded by the job
+    serial = evaluate_policy(_cfg("eval.workers=1"), random_policy_for, tmp_path / "serial", policy_id="random")
+    assert _trajectories(tmp_path / "random", 3) == _trajectories(tmp_path / "serial", 3)
+    monkeypatch.setattr("quasinav.cli.demo.available_cores", lambda: 1)
+    assert start_random_episodes(cfg, tmp_path / "none") is None  # no core to spare: after the training

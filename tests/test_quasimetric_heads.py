@@ -105,6 +105,17 @@ def test_edges_equal_the_heads_distances_between_the_edges_nodes(name):
 
 
 @pytest.mark.parametrize("name", HEADS)
+def test_from_nodes_equals_the_heads_distances_from_the_edges_sources(name):
+    head = _randomised(name, 0)
+    x, y, _ = _triples(300, 4)  # ties and duplicates included
+    g = torch.Generator().manual_seed(1)
+    z, src = x[:40].float(), torch.randint(0, 40, (300,), generator=g)
+    assert torch.equal(head.from_nodes(z, src, y.float()), head(z[src], y.float()))  # the same arithmetic
+    with pytest.raises(ValueError, match="from_nodes expects"):
+        head.from_nodes(z, src[:-1], y.float())
+
+
+@pytest.mark.parametrize("name", HEADS)
 def test_bad_shape_raises(name):
     head = HEADS[name]()
     with pytest.raises(ValueError, match=f"\\(\\.\\.\\., {DIM}\\)"):

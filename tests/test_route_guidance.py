@@ -9,6 +9,7 @@ import torch
 from tensordict import TensorDict
 
 from quasinav.agent.networks import PursuitPrior, QuasimetricModel
+from quasinav.agent.threads import torch_threads
 from quasinav.evaluation.episode_metrics import route_cost_spearman
 from quasinav.planning.route_field import RouteGuidance
 from quasinav.quasimetrics import QuasimetricHead
@@ -221,6 +222,18 @@ def test_local_frame_edge_weights_are_the_models_distances_along_each_edge(hill)
         direct = model.distance(g.states[g.src], g.states[g.dst]).double().numpy()
     direct = direct * (g.lengths.sum() / direct.sum())
     np.testing.assert_allclose(guide.edge_weights(0), direct, rtol=1e-5)
+
+
+@pytest.mark.parametrize("frame", ["local", "world"])
+def test_edge_weights_on_two_threads_are_those_of_one(hill, frame):
+    """A run's routes do not depend on its ``threads`` setting."""
+    torch.manual_seed(0)
+    guide = RouteGuidance([hill], "learned", QuasimetricModel("iqe", 16, 4, 64, inputs="terrain", frame=frame))
+    with torch_threads(1):
+        one = guide.edge_weights(0)
+    with torch_threads(2):
+        two = guide.edge_weights(0)
+    np.testing.assert_array_equal(two, one)
 
 
 def test_interpolated_steering_moves_continuously_and_matches_the_nearest_node_on_a_node(hill):

@@ -1,6 +1,7 @@
 """quasinav-demo, the main job: a short QuasiNav training on the hill scenario (conf/experiment/demo.yaml),
 then a held-out evaluation in PyBullet of the learned policy and of a uniformly random policy on the very
-same terrains and start/goal pairs; prints both metric tables and saves the trajectory figure.
+same terrains and start/goal pairs; prints both metric tables and saves the trajectory figure. The random
+policy's episodes run in a forked process on the core that the (one-thread) training leaves free.
 
     quasinav-demo --out results/demo            # 2-8 minutes on 2 cores (112 s and 347-439 s on two VMs)
     quasinav-demo --override iterations=4       # any Hydra override of the training config
@@ -9,6 +10,8 @@ same terrains and start/goal pairs; prints both metric tables and saves the traj
 
 from __future__ import annotations
 
+import copy
+import logging
 import shlex
 import sys
 import time
@@ -24,9 +27,14 @@ from quasinav.config.schema import option
 from quasinav.costs import RobotConstants
 from quasinav.envs import EnvSettings
 from quasinav.evaluation.held_out import evaluate_policy
+from quasinav.evaluation.worker_pool import BackgroundJob, available_cores
 from quasinav.evaluation.records import write_json
 from quasinav.analysis.reports import machine_description, write_report
 from quasinav.training.loop import run
+
+log = logging.getLogger("quasinav")
+
+RANDOM_POLICY_ID = "random-uniform"
 
 ROWS = [
     ("success_rate", "success (goal reached within the safety limit)", 100.0, "%"),
@@ -46,6 +54,26 @@ def random_policy_for(scenario) -> UniformActor:
     robot, settings = RobotConstants(), EnvSettings()
     return UniformActor("observation", torch.tensor([settings.v_min, -robot.omega_max]),
                         torch.tensor([robot.v_max, robot.omega_max]))
+
+
+def start_random_episodes(cfg, out_dir) -> BackgroundJob | None:
+    """Record the random policy's held-out episodes in ``out_dir`` from a forked process with one worker, beside
+    the training (which uses ``cfg.threads`` cores); ``None`` where the machine has no core to spare."""
+    if available_cores() <= cfg.threads:
+        return None
+    one_worker = copy.deepcopy(cfg)
+    one_worker.eval.workers = 1  # a forked job runs its episodes in-process: it cannot start workers
+    return BackgroundJob(lambda _: evaluate_policy(one_worker, random_policy_for, out_dir, policy_id=RANDOM_POLICY_ID),
+                         "random policy evaluation")
+
+
+def evaluate_random(cfg, out_dir, started: BackgroundJob | None) -> dict:
+    """The random policy's evaluation record: the episodes ``started`` recorded, and any it did not."""
+    failure = started.wait() if started is not None else None
+    if failure:
+        log.warning("the random policy's background evaluation failed (%s): running its missing episodes here",
+                    failure)
+    return evaluate_policy(cfg, random_policy_for, out_dir, policy_id=RANDOM_POLICY_ID)
 
 
 def format_table(learned: dict, random: dict) -> str:
@@ -76,8 +104,9 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     start = time.perf_counter()
     cfg = compose_config("train", ["experiment=demo", *args.override])
+    started = start_random_episodes(cfg, args.out / "random")
     result = run(cfg, args.out / "run")
-    random = evaluate_policy(cfg, random_policy_for, args.out / "random", policy_id="random-uniform")
+    random = evaluate_random(cfg, args.out / "random", started)
     learned = result["eval"]
     heading = (f"{option(cfg.scenario.name)} scenario, {learned['episodes']} held-out episodes in "
                f"{learned['backend']}, after {result['frames']} training frames ({result['iterations']} iterations, "

@@ -12,7 +12,6 @@ crash or a hang loses only its own episode and a rerun with the same ``policy_id
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import logging
 import time
@@ -27,6 +26,7 @@ from tqdm import tqdm
 
 from quasinav.agent.collect import derived_seed
 from quasinav.agent.env_factory import env_settings, make_env
+from quasinav.agent.threads import torch_threads
 from quasinav.config.schema import option
 from quasinav.evaluation.episode_files import episode_key, episode_settings, read_episode, write_episode
 from quasinav.evaluation.episode_metrics import Episode, episode_metrics, route_cost_spearman, spearman, summarise
@@ -117,21 +117,10 @@ class EvaluationError(RuntimeError):
                          "only the missing ones:\n  " + "\n  ".join(lines))
 
 
-@contextlib.contextmanager
-def _one_torch_thread():
-    """One intra-op thread, as in a worker process, so that in-process and worker episodes compute alike."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
-
-
 def record_episode(cfg, policy_for, scenario, index: int, backend: str, out_dir, key: str) -> None:
     """Run held-out episode ``index`` (torch seeded from (``eval.seed``, ``index``), one thread; the caller's RNG
     state is left as it was) and write its metrics row and trajectory to ``episodes/<index>.json``."""
-    with torch.random.fork_rng(devices=[]), _one_torch_thread():
+    with torch.random.fork_rng(devices=[]), torch_threads(1):  # as in a worker process: alike in-process
         torch.manual_seed(derived_seed(cfg.eval.seed, index))
         episode = run_episode(cfg, policy_for(scenario), scenario, backend)
     plan = oracle_plan(scenario.terrain, scenario.start, scenario.goal, scenario)

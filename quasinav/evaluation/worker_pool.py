@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Hashable, Iterable
 from multiprocessing.connection import wait
 
-__all__ = ["run_jobs", "exit_reason", "available_cores"]
+__all__ = ["run_jobs", "BackgroundJob", "exit_reason", "available_cores"]
 
 log = logging.getLogger(__name__)
 
@@ -75,6 +75,15 @@ def _failure(process, receive) -> str:
         return exit_reason(process.exitcode)
 
 
+def _start(context, run: Callable, job) -> tuple:
+    """A started worker process running ``run(job)`` and the end of the pipe it reports a failure on."""
+    receive, send = context.Pipe(duplex=False)
+    process = context.Process(target=_worker, args=(run, job, send), name=f"job-{job}", daemon=True)
+    process.start()
+    send.close()
+    return process, receive
+
+
 def _stop(process) -> None:
     process.terminate()
     process.join(STOP_GRACE_S)
@@ -116,10 +125,7 @@ def run_jobs(run: Callable[[Hashable], None], jobs: Iterable[Hashable], *, worke
         while pending or running:
             while pending and len(running) < workers:
                 job = pending.pop(0)
-                receive, send = context.Pipe(duplex=False)
-                process = context.Process(target=_worker, args=(run, job, send), name=f"job-{job}", daemon=True)
-                process.start()
-                send.close()
+                process, receive = _start(context, run, job)
                 running[job] = (process, receive, time.monotonic() + timeout_s)
             first_deadline = min(deadline for _, _, deadline in running.values())
             wait([process.sentinel for process, _, _ in running.values()],
@@ -143,3 +149,26 @@ def run_jobs(run: Callable[[Hashable], None], jobs: Iterable[Hashable], *, worke
             process.join()
             receive.close()
     return failures
+
+
+class BackgroundJob:
+    """``run(job)`` in one forked process while this one goes on (a worker like :func:`run_jobs`', without a time
+    limit; it cannot start processes of its own). :meth:`wait` joins it.
+
+    Example:
+        >>> BackgroundJob(lambda k: None, "quiet").wait() is None
+        True
+        >>> BackgroundJob(lambda k: 1 / 0, "broken").wait()
+        'ZeroDivisionError: division by zero'
+    """
+
+    def __init__(self, run: Callable[[Hashable], None], job: Hashable):
+        self._process, self._receive = _start(multiprocessing.get_context("fork"), run, job)
+
+    def wait(self) -> str | None:
+        """Block until the job ends: ``None`` if it succeeded, else why it failed (as :func:`run_jobs` says it)."""
+        self._process.join()
+        try:
+            return _failure(self._process, self._receive) if self._process.exitcode else None
+        finally:
+            self._receive.close()

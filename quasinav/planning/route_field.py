@@ -165,11 +165,14 @@ class RouteGuidance(TensorDictModuleBase):
             z = self.quasimetric.embedding.embed_state(g.states)  # each node once
             raw = self.quasimetric.head.edges(z, torch.from_numpy(g.src), torch.from_numpy(g.dst)).double().numpy()
         else:  # each edge in its source's frame; a source in its own frame depends on the node alone
-            embed = self.quasimetric.embedding.embed_state
+            embed, head = self.quasimetric.embedding.embed_state, self.quasimetric.head
             z_src = embed(local_frame(g.states, g.states))
-            raw = torch.cat([self.quasimetric.head(z_src[a], embed(local_frame(g.states[b], g.states[a])))
-                             for a, b in zip(np.array_split(g.src, _CHUNKS), np.array_split(g.dst, _CHUNKS))])
-            raw = raw.double().numpy()
+            raw = []
+            for a, b in zip(np.array_split(g.src, _CHUNKS), np.array_split(g.dst, _CHUNKS)):
+                nodes, first = np.unique(a, return_inverse=True)  # the chunk's sources: their work is shared
+                raw.append(head.from_nodes(z_src[nodes], torch.from_numpy(first),
+                                           embed(local_frame(g.states[b], g.states[a]))))
+            raw = torch.cat(raw).double().numpy()
         return raw * (g.lengths.sum() / max(raw.sum(), 1e-12))
 
     def _field(self, k: int, goal: tuple[float, float], reversed_graph: csr_matrix):

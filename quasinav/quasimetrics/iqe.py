@@ -92,10 +92,9 @@ class IQEHead(QuasimetricHead):
     def _distance(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         return self._reduce(interval_union_length(self._components(x), self._components(y)))
 
-    def _edges(self, z: torch.Tensor, src: torch.Tensor, dst: torch.Tensor) -> torch.Tensor:
+    def _from_nodes(self, z: torch.Tensor, src: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         order = torch.sort(self._components(z), dim=-1).indices  # each node once, not once per edge
-        x, y = self._components(z[src]), self._components(z[dst])
-        return self._reduce(interval_union_length(x, y, order[src]))
+        return self._reduce(interval_union_length(self._components(z[src]), self._components(y), order[src]))
 
     def _reduce(self, per_component: torch.Tensor) -> torch.Tensor:
         if self.reduction == "sum":
