@@ -94,7 +94,8 @@ def main(argv=None) -> None:
     ratio = statistics.median(times["current"]) / statistics.median(times["baseline"])
     lines = ["# The main job's wall time against an earlier commit", "",
              f"- command: `{script_command(__file__, argv)}`",
-             f"- machine: {machine_description()}; load average {load:.2f} before the first run (shared: noisy)",
+             f"- machine: {machine_description()} (this script's; each main job sets its own, its config's `threads`); "
+             f"load average {load:.2f} before the first run (shared: noisy)",
              f"- baseline: {commit[:12]}; current: this checkout at {git('rev-parse', '--short=12', 'HEAD')}"
              f"{' plus uncommitted changes' if git('status', '--porcelain', '--untracked-files=no') else ''}", "",
              "| code | wall time (s), each run | held-out result (last run) |", "|---|---|---|"]

@@ -207,7 +207,7 @@ def test_the_main_job_records_the_random_episodes_beside_the_training(tmp_path, 
     started = start_random_episodes(cfg, tmp_path / "random")
     assert started is not None and started.wait() is None
     assert evaluate_random(cfg, tmp_path / "random", started)["episodes_run"] == 0  # all recorded by the job
-    serial = evaluate_policy(_cfg("eval.workers=1"), random_policy_for, tmp_path / "serial", policy_id="random")
+    evaluate_policy(_cfg("eval.workers=1"), random_policy_for, tmp_path / "serial", policy_id="random")
     assert _trajectories(tmp_path / "random", 3) == _trajectories(tmp_path / "serial", 3)
     monkeypatch.setattr("quasinav.cli.demo.available_cores", lambda: 1)
     assert start_random_episodes(cfg, tmp_path / "none") is None  # no core to spare: after the training

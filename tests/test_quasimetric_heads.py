@@ -202,6 +202,26 @@ def test_interval_union_against_brute_force():
         assert float(interval_union_length(x, y)) == pytest.approx(expected, abs=1e-12)
 
 
+@pytest.mark.parametrize("sets", [1, 64, 1024, 1025, 3000])
+def test_interval_union_one_op_and_column_loop_give_the_same_values(sets, monkeypatch):
+    """Small batches without gradients take torch.cummax, the rest the column loop: the same values, ties
+    (integer grids) included, with the sort done here or passed in."""
+    import quasinav.quasimetrics.iqe as iqe
+
+    g = torch.Generator().manual_seed(sets)
+    x, y = (torch.randint(-3, 4, (sets, 8), generator=g).float() + torch.randn(sets, 8, generator=g).round(decimals=1)
+            for _ in range(2))
+    order = torch.sort(x, dim=-1).indices
+    with torch.no_grad():
+        default = interval_union_length(x, y), interval_union_length(x, y, order)
+        monkeypatch.setattr(iqe, "_CUMMAX_MAX_SETS", 0)
+        loop = interval_union_length(x, y), interval_union_length(x, y, order)
+        monkeypatch.setattr(iqe, "_CUMMAX_MAX_SETS", 10**9)
+        one_op = interval_union_length(x, y), interval_union_length(x, y, order)
+    for got in (default, one_op):
+        assert all(torch.equal(a, b) for a, b in zip(got, loop))
+
+
 def test_iqe_hand_cases_and_tie_gradients():
     head = IQEHead(2, components=1, reduction="sum")
     assert float(head(torch.tensor([0.0, 2.0]), torch.tensor([1.0, 3.0]))) == 2.0

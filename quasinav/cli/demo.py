@@ -3,7 +3,7 @@ then a held-out evaluation in PyBullet of the learned policy and of a uniformly 
 same terrains and start/goal pairs; prints both metric tables and saves the trajectory figure. The random
 policy's episodes run in a forked process on the core that the (one-thread) training leaves free.
 
-    quasinav-demo --out results/demo            # 2-8 minutes on 2 cores (112 s and 347-439 s on two VMs)
+    quasinav-demo --out results/demo            # 2-3 minutes on 2 cores (112 s and 174 s on two VMs)
     quasinav-demo --override iterations=4       # any Hydra override of the training config
     quasinav-demo --report results/main_job.md  # also write the table, command and machine as markdown
 """

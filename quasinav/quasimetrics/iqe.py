@@ -10,6 +10,11 @@ from torch import nn
 from quasinav.quasimetrics.base import QuasimetricHead
 
 
+# interval sets up to which interval_union_length, without gradients, takes the running max in one torch.cummax
+# (about half the time at batch 1 on one CPU thread) instead of its column loop (faster from a few thousand sets on)
+_CUMMAX_MAX_SETS = 1024
+
+
 def interval_union_length(x: torch.Tensor, y: torch.Tensor, order: torch.Tensor | None = None) -> torch.Tensor:
     """Lebesgue length of ``union_j [x_j, max(x_j, y_j)]`` over the last dimension.
 
@@ -30,13 +35,15 @@ def interval_union_length(x: torch.Tensor, y: torch.Tensor, order: torch.Tensor 
     else:
         start = x.gather(-1, order)
     end = torch.maximum(x, y).gather(-1, order)
-    # the running max of the ends, column by column: exact, and ~2x faster than torch.cummax over the few
-    # coordinates of a component on the CPU
-    covered, reach = [start[..., 0]], end[..., 0]
-    for j in range(1, end.shape[-1]):
-        covered.append(torch.maximum(start[..., j], reach))
-        reach = torch.maximum(reach, end[..., j])
-    covered = torch.stack(covered, -1)
+    if end[..., 0].numel() <= _CUMMAX_MAX_SETS and not end.requires_grad:  # one op (its gradient at ties differs)
+        reach = torch.cummax(end[..., :-1], -1).values
+        covered = torch.cat([start[..., :1], torch.maximum(start[..., 1:], reach)], -1)
+    else:  # column by column: the same values (max is exact), faster on the CPU for many sets
+        covered, reach = [start[..., 0]], end[..., 0]
+        for j in range(1, end.shape[-1]):
+            covered.append(torch.maximum(start[..., j], reach))
+            reach = torch.maximum(reach, end[..., j])
+        covered = torch.stack(covered, -1)
     return torch.relu(end - covered).sum(-1)
 
 
