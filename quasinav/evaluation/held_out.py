@@ -73,7 +73,7 @@ def run_episode(cfg, policy, scenario, backend: str) -> Episode:
                 unsafe.append(float(nxt["unsafe"]))
                 if bool(nxt["done"]):
                     break
-                td = td["next"].clone()
+                td = td["next"].copy()  # shallow: breaks the chain of steps without copying tensors
         return Episode(np.array(positions), np.array(energy), np.array(unsafe), bool(nxt["success"]),
                        int(nxt["failure_reason"]))
     finally:
