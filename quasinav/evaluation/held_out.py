@@ -120,7 +120,7 @@ class EvaluationError(RuntimeError):
 def record_episode(cfg, policy_for, scenario, index: int, backend: str, out_dir, key: str) -> None:
     """Run held-out episode ``index`` (torch seeded from (``eval.seed``, ``index``), one thread; the caller's RNG
     state is left as it was) and write its metrics row and trajectory to ``episodes/<index>.json``."""
-    with torch.random.fork_rng(devices=[]), torch_threads(1):  # as in a worker process: alike in-process
+    with torch.random.fork_rng(devices=[]), torch_threads(1):  # as in a worker: in-process episodes compute alike
         torch.manual_seed(derived_seed(cfg.eval.seed, index))
         episode = run_episode(cfg, policy_for(scenario), scenario, backend)
     plan = oracle_plan(scenario.terrain, scenario.start, scenario.goal, scenario)
